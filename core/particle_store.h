@@ -76,6 +76,10 @@ class ParticleStore {
   AlignedVector<double>& rawColumn(std::size_t k) { return real_[k]; }
   AlignedVector<std::uint32_t>& rawFlags() { return flags_; }
   AlignedVector<std::int64_t>& rawIds() { return ids_; }
+  // The id the next added particle receives: a checkpoint keeps it, since ids
+  // of deleted particles are never issued again.
+  std::int64_t nextId() const { return next_id_; }
+  void setNextId(std::int64_t next) { next_id_ = next; }
   void resize(std::size_t n);
 
   static constexpr int firstColumn(ParticleField f) { return kFirstRealColumn[static_cast<int>(f)]; }

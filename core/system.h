@@ -34,6 +34,9 @@ struct SystemParams {
   bool sort_by_cell = true;                           // reorder particles along the grid at each rebuild
 };
 
+class StateReader;
+class StateWriter;
+
 class System {
  public:
   System(ContactLaw law, SystemParams params);
@@ -100,6 +103,10 @@ class System {
   WallContactList& mutableWallContacts() { return wall_contacts_; }
 
  private:
+  // Checkpoints (system_state.h) read and restore every member below.
+  friend void saveSystemState(const System& s, StateWriter& out);
+  friend void loadSystemState(System& s, StateReader& in);
+
   bool neighboursStale() const;
   void revalidateTimeStep();
   void rebuild();

@@ -1,0 +1,438 @@
+#include "system_state.h"
+
+#include <algorithm>
+#include <limits>
+#include <string>
+#include <type_traits>
+#include <utility>
+
+namespace dem {
+
+namespace {
+
+constexpr std::uint32_t kSystemStateVersion = 1;
+// More history columns than any law could have: anything above is damage.
+constexpr std::uint64_t kMaxHistoryColumns = 64;
+
+// A member added to one of these without a line below would silently be lost
+// on resume; a change of size catches most additions (not those that fit in
+// padding). The sizes are those of libstdc++ on x86-64.
+#if defined(__GLIBCXX__) && defined(__x86_64__)
+static_assert(sizeof(Wall) == 320, "Wall changed: save and load the new field below, then update this size");
+static_assert(sizeof(SystemParams) == 56, "SystemParams changed: save and load the new field below");
+static_assert(sizeof(MotionParams) == 40, "MotionParams changed: save and load the new field below");
+static_assert(sizeof(LinearSpringParams) == 56, "LinearSpringParams changed: save and load the new field below");
+static_assert(sizeof(PairList) == 168, "PairList changed: save and load the new array below");
+static_assert(sizeof(WallContactList) == 264, "WallContactList changed: save and load the new array below");
+static_assert(sizeof(System) == 1064,
+              "System changed: save and load the new member below (or note why it need not be)");
+#endif
+
+// The particle store holds real columns, flags and ids; a field of another
+// kind needs its own blocks here.
+static_assert([] {
+  for (const FieldSpec& f : kParticleFields)
+    if (f.type != FieldType::Float64 && f.field != ParticleField::Flags && f.field != ParticleField::Id) return false;
+  return true;
+}());
+
+// The clock and counters of a System, staged on load.
+struct Clock {
+  double time = 0.0;
+  std::uint64_t steps = 0;
+  std::uint64_t rebuilds = 0;
+  double auto_dt_safety = 0.0;
+  double max_displacement2 = 0.0;
+  bool rebuild_requested = true;
+};
+
+// Saver and Loader share one list of fields per struct (the transfer*
+// functions below), so what is written and what is read cannot drift apart.
+struct Saver {
+  StateWriter& w;
+  template <StateElement T>
+  void operator()(std::string_view name, const T& v) {
+    w.write(name, v);
+  }
+  void operator()(std::string_view name, const bool& v) { w.writeBool(name, v); }
+  void operator()(std::string_view name, const std::string& v) { w.writeString(name, v); }
+  void operator()(std::string_view name, const Eigen::Vector3d& v) { w.writeBlock(name, v.data(), sizeof(double), 3); }
+  template <class E>
+  void operator()(std::string_view name, const E& v, E /*last*/) {
+    w.writeEnum(name, v);
+  }
+  template <StateElement T, class A>
+  void operator()(std::string_view name, const std::vector<T, A>& v) {
+    w.writeVector(name, v);
+  }
+  void columns(std::string_view name, const std::vector<AlignedVector<double>>& cols) {
+    const std::string prefix(name);
+    w.write(prefix + ".columns", static_cast<std::uint64_t>(cols.size()));
+    for (std::size_t q = 0; q < cols.size(); ++q) w.writeVector(prefix + "." + std::to_string(q), cols[q]);
+  }
+};
+
+struct Loader {
+  StateReader& r;
+  template <StateElement T>
+  void operator()(std::string_view name, T& v) {
+    v = r.read<T>(name);
+  }
+  void operator()(std::string_view name, bool& v) { v = r.readBool(name); }
+  void operator()(std::string_view name, std::string& v) { v = r.readString(name); }
+  void operator()(std::string_view name, Eigen::Vector3d& v) { r.readBlock(name, v.data(), sizeof(double), 3); }
+  template <class E>
+  void operator()(std::string_view name, E& v, E last) {
+    v = r.readEnum(name, last);
+  }
+  template <StateElement T, class A>
+  void operator()(std::string_view name, std::vector<T, A>& v) {
+    r.readVector(name, v);
+  }
+  void columns(std::string_view name, std::vector<AlignedVector<double>>& cols) {
+    const std::string prefix(name);
+    const auto count = r.read<std::uint64_t>(prefix + ".columns");
+    if (count > kMaxHistoryColumns)
+      throw StateError("checkpoint block '" + prefix + ".columns' holds " + std::to_string(count) +
+                       " columns: the file is damaged");
+    cols.assign(static_cast<std::size_t>(count), {});
+    for (std::size_t q = 0; q < cols.size(); ++q) r.readVector(prefix + "." + std::to_string(q), cols[q]);
+  }
+};
+
+// P is T or const T: one function serves both directions.
+template <class IO, class P>
+void transferLinearSpring(IO& io, P& p) {
+  io("law.stiffness_mode", p.stiffness_mode, LinearSpringParams::StiffnessMode::Constant);
+  io("law.modulus", p.modulus);
+  io("law.constant_normal_stiffness", p.constant_normal_stiffness);
+  io("law.normal_to_shear_ratio", p.normal_to_shear_ratio);
+  io("law.friction", p.friction);
+  io("law.normal_damping_ratio", p.normal_damping_ratio);
+  io("law.shear_damping_ratio", p.shear_damping_ratio);
+}
+
+template <class IO, class P>
+void transferParams(IO& io, P& p) {
+  io("params.skin", p.skin);
+  io("params.mass_scale", p.mass_scale);
+  io("params.local_damping", p.local_damping);
+  io("params.gravity", p.gravity);
+  io("params.sort_by_cell", p.sort_by_cell);
+}
+
+template <class IO, class M>
+void transferMotion(IO& io, M& m) {
+  io("motion.dt", m.dt);
+  io("motion.local_damping", m.local_damping);
+  io("motion.gravity", m.gravity);
+}
+
+template <class IO, class C>
+void transferClock(IO& io, C& c) {
+  io("clock.time", c.time);
+  io("clock.steps", c.steps);
+  io("clock.rebuilds", c.rebuilds);
+  io("clock.auto_dt_safety", c.auto_dt_safety);
+  io("neighbours.max_displacement2", c.max_displacement2);
+  io("neighbours.rebuild_requested", c.rebuild_requested);
+}
+
+template <class IO, class W>
+void transferWall(IO& io, W& w, std::size_t index) {
+  const std::string p = "walls[" + std::to_string(index) + "].";
+  io(p + "name", w.name);
+  io(p + "shape", w.shape, WallShape::Cylinder);
+  io(p + "origin", w.origin);
+  io(p + "normal", w.normal);
+  io(p + "bound", w.bound, PlaneBound::Rectangle);
+  io(p + "disc_radius", w.disc_radius);
+  io(p + "u_axis", w.u_axis);
+  io(p + "v_axis", w.v_axis);
+  io(p + "half_u", w.half_u);
+  io(p + "half_v", w.half_v);
+  io(p + "radius", w.radius);
+  io(p + "z_min", w.z_min);
+  io(p + "z_max", w.z_max);
+  io(p + "stiffness", w.stiffness);
+  io(p + "friction", w.friction);
+  io(p + "velocity", w.velocity);
+  io(p + "radial_velocity", w.radial_velocity);
+  io(p + "force", w.force);
+  io(p + "moment", w.moment);
+  io(p + "normal_force", w.normal_force);
+  io(p + "contact_count", w.contact_count);
+  io(p + "contact_stiffness_sum", w.contact_stiffness_sum);
+  io(p + "travel_since_build", w.travel_since_build);
+}
+
+template <class IO, class L>
+void transferPairs(IO& io, L& pairs) {
+  io("pairs.first", pairs.first);
+  io("pairs.second", pairs.second);
+  io("pairs.row_start", pairs.row_start);
+  io("pairs.partner_start", pairs.partner_start);
+  io("pairs.partner_slot", pairs.partner_slot);
+  io.columns("pairs.history", pairs.history);
+  io("pairs.result", pairs.result);
+}
+
+template <class IO, class L>
+void transferWallContacts(IO& io, L& wc) {
+  static constexpr const char* kAxes[3] = {"x", "y", "z"};
+  io("wall_contacts.row_start", wc.row_start);
+  io("wall_contacts.wall", wc.wall);
+  io.columns("wall_contacts.history", wc.history);
+  for (int c = 0; c < 3; ++c) io(std::string("wall_contacts.force.") + kAxes[c], wc.force[c]);
+  for (int c = 0; c < 3; ++c) io(std::string("wall_contacts.moment.") + kAxes[c], wc.moment[c]);
+  io("wall_contacts.stiffness", wc.stiffness);
+  io("wall_contacts.normal_force", wc.normal_force);
+}
+
+template <class IO, class R, class I>
+void transferBuildState(IO& io, R& reference, I& index_at_build) {
+  io("neighbours.reference.x", reference.x[0]);
+  io("neighbours.reference.y", reference.x[1]);
+  io("neighbours.reference.z", reference.x[2]);
+  io("neighbours.index_at_build", index_at_build);
+}
+
+// Block name of real column k of the store, from the schema.
+std::string columnName(const FieldSpec& f, int component) {
+  std::string name = "particles." + std::string(f.name);
+  if (f.components == 3) return name + "." + "xyz"[component];
+  if (f.components > 1) return name + "." + std::to_string(component);
+  return name;
+}
+
+// --- The contact law: one writer and one reader per law type, so a law added
+// to the variant without them does not compile.
+
+template <bool kViscous>
+void writeLaw(Saver& io, const LinearSpringCoulomb<kViscous>& law) {
+  transferLinearSpring(io, law.params());
+}
+
+template <bool kViscous>
+LinearSpringCoulomb<kViscous> readLaw(Loader& io, std::type_identity<LinearSpringCoulomb<kViscous>>) {
+  LinearSpringParams p;
+  transferLinearSpring(io, p);
+  try {
+    return LinearSpringCoulomb<kViscous>(p);
+  } catch (const std::invalid_argument& e) {
+    throw StateError(std::string("checkpoint contact law cannot be built: ") + e.what());
+  }
+}
+
+template <std::size_t I = 0>
+ContactLaw readLawAlternative(Loader& io, std::uint64_t index) {
+  if constexpr (I < std::variant_size_v<ContactLaw>) {
+    using Law = std::variant_alternative_t<I, ContactLaw>;
+    if (index == I) return ContactLaw(std::in_place_index<I>, readLaw(io, std::type_identity<Law>{}));
+    return readLawAlternative<I + 1>(io, index);
+  } else {
+    throw StateError("checkpoint holds contact law " + std::to_string(index) + "; this build knows " +
+                     std::to_string(std::variant_size_v<ContactLaw>) + " laws");
+  }
+}
+
+// --- Consistency of a loaded state: whatever passes here cannot make a step
+// or a rebuild index out of bounds.
+
+[[noreturn]] void inconsistent(const std::string& what) {
+  throw StateError("checkpoint engine state is inconsistent: " + what);
+}
+
+void checkSize(const std::string& what, std::size_t size, std::size_t expected) {
+  if (size != expected)
+    inconsistent(what + " has " + std::to_string(size) + " entries, expected " + std::to_string(expected));
+}
+
+// CSR offsets of `rows` rows over `entries` entries (empty: a list never built).
+void checkOffsets(const std::string& what, const AlignedVector<std::int32_t>& start, std::size_t rows,
+                  std::size_t entries) {
+  if (start.empty() && rows == 0 && entries == 0) return;
+  checkSize(what, start.size(), rows + 1);
+  if (start.front() != 0 || static_cast<std::size_t>(start.back()) != entries)
+    inconsistent(what + " does not run from 0 to " + std::to_string(entries));
+  for (std::size_t i = 0; i + 1 < start.size(); ++i)
+    if (start[i] > start[i + 1]) inconsistent(what + " decreases at row " + std::to_string(i));
+}
+
+void checkRange(const std::string& what, const AlignedVector<std::int32_t>& v, std::int64_t lo, std::int64_t hi) {
+  for (std::size_t k = 0; k < v.size(); ++k)
+    if (v[k] < lo || v[k] >= hi)
+      inconsistent(what + "[" + std::to_string(k) + "] = " + std::to_string(v[k]) + " is outside [" +
+                   std::to_string(lo) + ", " + std::to_string(hi) + ")");
+}
+
+void checkHistory(const std::string& what, const std::vector<AlignedVector<double>>& history, int history_size,
+                  std::size_t entries, bool built) {
+  const bool never_filled = history.empty() && entries == 0 && !built;
+  if (!never_filled) checkSize(what + " columns", history.size(), static_cast<std::size_t>(history_size));
+  for (const auto& column : history) checkSize(what, column.size(), entries);
+}
+
+std::size_t rowsOf(const AlignedVector<std::int32_t>& start) { return start.empty() ? 0 : start.size() - 1; }
+
+void checkParams(const SystemParams& p) {
+  if (!(p.skin > 0.0) || !(p.mass_scale >= 1.0) || !(p.local_damping >= 0.0 && p.local_damping < 1.0))
+    inconsistent("system parameters out of range");
+}
+
+void checkParticles(ParticleStore& p) {
+  const std::size_t n = p.rawIds().size();
+  for (std::size_t k = 0; k < p.columnCount(); ++k)
+    checkSize("particle column " + std::to_string(k), p.rawColumn(k).size(), n);
+  checkSize("particles.flags", p.rawFlags().size(), n);
+  const std::int64_t next = p.nextId();
+  for (std::size_t i = 0; i < n; ++i)
+    if (p.rawIds()[i] < 0 || p.rawIds()[i] >= next)
+      inconsistent("particle id " + std::to_string(p.rawIds()[i]) + " is not below the next id " +
+                   std::to_string(next));
+}
+
+}  // namespace
+
+void saveSystemState(const System& s, StateWriter& out) {
+  Saver io{out};
+  out.write("system.version", kSystemStateVersion);
+
+  out.write("law.variant", static_cast<std::uint64_t>(s.law_.index()));
+  std::visit([&](const auto& law) { writeLaw(io, law); }, s.law_);
+  transferParams(io, s.params_);
+  transferMotion(io, s.motion_);
+  const Clock clock{s.time_, s.steps_, s.rebuilds_, s.auto_dt_safety_, s.max_displacement2_, s.rebuild_requested_};
+  transferClock(io, clock);
+
+  out.write("walls.count", static_cast<std::uint64_t>(s.walls_.size()));
+  for (std::size_t i = 0; i < s.walls_.size(); ++i) transferWall(io, s.walls_[i], i);
+
+  const ParticleStore& p = s.particles_;
+  const std::size_t n = p.size();
+  for (const FieldSpec& f : kParticleFields) {
+    if (f.field == ParticleField::Flags) {
+      out.writeBlock("particles.flags", p.flags(), sizeof(std::uint32_t), n);
+    } else if (f.field == ParticleField::Id) {
+      out.writeBlock("particles.id", p.ids(), sizeof(std::int64_t), n);
+    } else {
+      for (int c = 0; c < f.components; ++c) out.writeBlock(columnName(f, c), p.column(f.field, c), sizeof(double), n);
+    }
+  }
+  out.write("particles.next_id", p.nextId());
+
+  transferPairs(io, s.pairs_);
+  transferWallContacts(io, s.wall_contacts_);
+  transferBuildState(io, s.reference_, s.index_at_build_);
+}
+
+void loadSystemState(System& s, StateReader& in) {
+  Loader io{in};
+  const auto version = in.read<std::uint32_t>("system.version");
+  if (version != kSystemStateVersion)
+    throw StateError("checkpoint engine state version " + std::to_string(version) +
+                     " is not supported (this build reads " + std::to_string(kSystemStateVersion) + ")");
+
+  // Everything is staged and checked first, so a failure leaves s as it was.
+  ContactLaw law = readLawAlternative(io, in.read<std::uint64_t>("law.variant"));
+  SystemParams params;
+  transferParams(io, params);
+  checkParams(params);
+  MotionParams motion;
+  transferMotion(io, motion);
+  Clock clock;
+  transferClock(io, clock);
+
+  const auto wall_count = in.read<std::uint64_t>("walls.count");
+  if (wall_count != s.walls_.size())
+    throw StateError("checkpoint holds " + std::to_string(wall_count) + " walls, this system has " +
+                     std::to_string(s.walls_.size()) + ": build it with the same walls before loading");
+  std::vector<Wall> walls(s.walls_.size());
+  for (std::size_t i = 0; i < walls.size(); ++i) transferWall(io, walls[i], i);
+
+  ParticleStore particles;
+  for (const FieldSpec& f : kParticleFields) {
+    if (f.field == ParticleField::Flags) {
+      in.readVector("particles.flags", particles.rawFlags());
+    } else if (f.field == ParticleField::Id) {
+      in.readVector("particles.id", particles.rawIds());
+    } else {
+      for (int c = 0; c < f.components; ++c)
+        in.readVector(columnName(f, c),
+                      particles.rawColumn(static_cast<std::size_t>(ParticleStore::firstColumn(f.field) + c)));
+    }
+  }
+  particles.setNextId(in.read<std::int64_t>("particles.next_id"));
+
+  PairList pairs;
+  transferPairs(io, pairs);
+  WallContactList contacts;
+  transferWallContacts(io, contacts);
+  ReferencePositions reference;
+  AlignedVector<std::int32_t> index_at_build;
+  transferBuildState(io, reference, index_at_build);
+
+  // Consistency. Lists not rebuilt since particles changed describe the
+  // particles of the last build, whose count is their row count.
+  checkParticles(particles);
+  const std::size_t n = particles.size();
+  const int h = historySize(law);
+  const bool current = !clock.rebuild_requested;
+
+  const std::size_t slots = pairs.first.size();
+  const std::size_t pair_rows = rowsOf(pairs.row_start);
+  checkSize("pairs.second", pairs.second.size(), slots);
+  checkOffsets("pairs.row_start", pairs.row_start, pair_rows, slots);
+  checkOffsets("pairs.partner_start", pairs.partner_start, pair_rows, slots);
+  checkRange("pairs.first", pairs.first, 0, static_cast<std::int64_t>(pair_rows));
+  checkRange("pairs.second", pairs.second, 0, static_cast<std::int64_t>(pair_rows));
+  checkSize("pairs.partner_slot", pairs.partner_slot.size(), slots);
+  checkRange("pairs.partner_slot", pairs.partner_slot, 0, static_cast<std::int64_t>(slots));
+  checkSize("pairs.result", pairs.result.size(), slots);
+  checkHistory("pairs.history", pairs.history, h, slots, current);
+
+  const std::size_t entries = contacts.wall.size();
+  const std::size_t contact_rows = rowsOf(contacts.row_start);
+  checkOffsets("wall_contacts.row_start", contacts.row_start, contact_rows, entries);
+  checkRange("wall_contacts.wall", contacts.wall, 0, static_cast<std::int64_t>(walls.size()));
+  for (int c = 0; c < 3; ++c) {
+    checkSize("wall_contacts.force", contacts.force[c].size(), entries);
+    checkSize("wall_contacts.moment", contacts.moment[c].size(), entries);
+  }
+  checkSize("wall_contacts.stiffness", contacts.stiffness.size(), entries);
+  checkSize("wall_contacts.normal_force", contacts.normal_force.size(), entries);
+  checkHistory("wall_contacts.history", contacts.history, h, entries, current);
+
+  checkSize("neighbours.index_at_build", index_at_build.size(), n);
+  // A rebuild looks each particle's old index up in the old lists (an empty
+  // list is not consulted).
+  std::int64_t old_rows = std::numeric_limits<std::int32_t>::max();
+  if (slots > 0) old_rows = std::min<std::int64_t>(old_rows, static_cast<std::int64_t>(pair_rows));
+  if (entries > 0) old_rows = std::min<std::int64_t>(old_rows, static_cast<std::int64_t>(contact_rows));
+  checkRange("neighbours.index_at_build", index_at_build, -1, old_rows);
+  if (current) {
+    // The next step may use the lists as they are.
+    checkSize("pairs.row_start rows", pair_rows, n);
+    checkSize("wall_contacts.row_start rows", contact_rows, n);
+    for (int c = 0; c < 3; ++c) checkSize("neighbours.reference", reference.x[c].size(), n);
+  }
+
+  // Commit: moves only, nothing below throws.
+  s.law_ = std::move(law);
+  s.params_ = params;
+  s.motion_ = motion;
+  s.particles_ = std::move(particles);
+  s.walls_ = std::move(walls);
+  s.pairs_ = std::move(pairs);
+  s.wall_contacts_ = std::move(contacts);
+  s.reference_ = std::move(reference);
+  s.index_at_build_ = std::move(index_at_build);
+  s.time_ = clock.time;
+  s.steps_ = clock.steps;
+  s.rebuilds_ = clock.rebuilds;
+  s.auto_dt_safety_ = clock.auto_dt_safety;
+  s.max_displacement2_ = clock.max_displacement2;
+  s.rebuild_requested_ = clock.rebuild_requested;
+}
+
+}  // namespace dem
