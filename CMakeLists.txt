@@ -14,6 +14,10 @@ option(DEM_NATIVE "Tune for the build machine (-march=native); OFF gives a porta
 option(DEM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(DEM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(DEM_BUILD_BENCH "Build the Google Benchmark suite" ON)
+option(DEM_FUZZ "Build the libFuzzer target of the case parser (clang++ only; scripts/fuzz-case-parser)" OFF)
+if(DEM_FUZZ AND NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "DEM_FUZZ needs clang++ for libFuzzer: configure with -DCMAKE_CXX_COMPILER=clang++")
+endif()
 
 find_package(OpenMP REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)

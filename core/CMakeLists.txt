@@ -1,10 +1,13 @@
 add_library(dem_core
   cell_grid.cpp
+  health.cpp
   measurements.cpp
   pair_list.cpp
   particle_store.cpp
   region.cpp
+  state_stream.cpp
   system.cpp
+  system_state.cpp
   wall_contact_list.cpp
   walls.cpp)
 target_include_directories(dem_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -4,11 +4,15 @@
 #include <iostream>
 
 #include "cli_bench.h"
+#include "cli_run.h"
+#include "cli_sweep.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"dem: discrete element solver"};
   app.require_subcommand(1);
   dem::addBenchCommand(app);
+  dem::addRunCommands(app);
+  dem::addSweepCommand(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "apparatus.h"
+#include "lab_test.h"
 #include "servo.h"
 #include "system.h"
 
@@ -59,30 +60,75 @@ struct CyclicResult {
   int cycles_to_liquefaction = 0;         // first cycle with peak ue > liquefaction ratio; 0: none
 };
 
-class SimpleShearTest {
+enum class SimpleShearMode { Static, Cyclic };
+
+// The driver's memory between steps (saved in checkpoints as it is).
+struct SimpleShearState {
+  std::uint64_t steps = 0;  // steps in the present phase
+  double height0 = 0.0;     // m, specimen height at the end of consolidation
+  double height_at_check = 0.0;
+  double shear_start_time = 0.0;  // s
+  double strain = 0.0;            // static: shear strain reached, -
+  double stress_sum = 0.0;        // static: vertical stress summed since the last sample, Pa
+  double sigma_v0 = 0.0;          // cyclic: vertical stress at the start of cycling, Pa
+  double peak_in_cycle = 0.0;     // cyclic: highest ue in the present cycle, -
+  double servo_max_speed = 0.0;   // m/s
+  double cycle_time_step = 0.0;   // cyclic: the step the sine is counted in (fixed at the start), s
+  std::uint64_t steps_per_cycle = 0;
+  int cycles_to_liquefaction = 0;
+  std::uint8_t finished = 0;  // a byte, not a bool: read back from checkpoints
+};
+
+class SimpleShearTest : public LabTest {
  public:
   // Throws std::invalid_argument when the shear would not be quasi-static.
-  SimpleShearTest(System& system, NgiStack stack, SimpleShearParams params);
+  SimpleShearTest(System& system, NgiStack stack, SimpleShearParams params,
+                  SimpleShearMode mode = SimpleShearMode::Static);
 
+  // Whole phases at once (tests and scripts).
   std::uint64_t consolidate();
   std::vector<SimpleShearSample> shearStatic();
   CyclicResult shearCyclic();
 
+  // The phases in chunks (the case runner).
+  void beginConsolidation() override;
+  bool advanceConsolidation(std::uint64_t max_steps) override;
+  void beginShear() override;
+  bool advanceShear(std::uint64_t max_steps) override;
+  double shearProgress() const override;
+  KeyQuantity keyQuantity() const override;
+  Region specimenRegion() const override { return stack_.specimenRegion(system_); }
+  double consolidationStress() const override { return params_.vertical_stress; }
+  double controlledStress() const override { return verticalStress(); }
+  std::vector<SampleColumn> shearTable() const override;
+  std::vector<Metric> metrics() const override;
+  std::vector<SampleColumn> cycleTable() const override;
+  void saveState(StateWriter& out) const override;
+  void loadState(StateReader& in) override;
+
   double inertialNumber(double peak_strain_rate) const;
   double verticalStress() const;
   double shearStress() const;
+  const std::vector<SimpleShearSample>& samples() const { return samples_; }
+  const std::vector<double>& peakUePerCycle() const { return peak_ue_per_cycle_; }
 
  private:
   void setShearRate(double strain_rate);
   SimpleShearSample sample(double shear_strain) const;
-  void capServoSpeed();
+  void driveServo();
+  bool stepStatic();
+  bool stepCyclic();
+  void closeCycle();
+  std::uint64_t stepsPerCycle() const;
 
   System& system_;
   NgiStack stack_;
   SimpleShearParams params_;
+  SimpleShearMode mode_;
   StressServo servo_;
-  double height0_ = 0.0;
-  double shear_start_time_ = 0.0;
+  SimpleShearState state_;
+  std::vector<SimpleShearSample> samples_;
+  std::vector<double> peak_ue_per_cycle_;
 };
 
 }  // namespace dem

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "apparatus.h"
+#include "lab_test.h"
 #include "servo.h"
 #include "system.h"
 
@@ -40,34 +41,59 @@ struct TriaxialSample {
   double coordination = 0.0;        // mechanical, -
 };
 
-class TriaxialTest {
+// The driver's memory between steps (saved in checkpoints as it is).
+struct TriaxialState {
+  std::uint64_t steps = 0;        // steps in the present phase
+  double height0 = 0.0;           // m, at the end of consolidation
+  double volume0 = 0.0;           // m^3
+  double shear_start_time = 0.0;  // s
+  double servo_max_speed = 0.0;   // m/s
+  std::uint8_t finished = 0;      // a byte, not a bool: read back from checkpoints
+};
+
+class TriaxialTest : public LabTest {
  public:
   // Throws std::invalid_argument when the loading would not be quasi-static
   // (inertial number above the bound).
   TriaxialTest(System& system, TriaxialCell cell, TriaxialParams params);
 
-  // Brings sigma_axial and sigma_lateral to the confining stress and waits
-  // for equilibrium. Returns the steps taken; throws if it does not converge.
+  // Whole phases at once: consolidation returns the steps it took (throws if
+  // it does not converge); shear returns the samples, the first at zero strain.
   std::uint64_t consolidate();
-  // Shears to the final axial strain; returns the samples (the first at zero strain).
   std::vector<TriaxialSample> shear();
+
+  // The phases in chunks (the case runner).
+  void beginConsolidation() override;
+  bool advanceConsolidation(std::uint64_t max_steps) override;
+  void beginShear() override;
+  bool advanceShear(std::uint64_t max_steps) override;
+  double shearProgress() const override;
+  KeyQuantity keyQuantity() const override;
+  Region specimenRegion() const override { return cell_.specimenRegion(system_); }
+  double consolidationStress() const override { return params_.confining_stress; }
+  double controlledStress() const override { return axialStress(); }
+  std::vector<SampleColumn> shearTable() const override;
+  std::vector<Metric> metrics() const override;
+  void saveState(StateWriter& out) const override;
+  void loadState(StateReader& in) override;
 
   // I = strain rate x mean diameter x sqrt(scaled density / confining stress).
   double inertialNumber() const;
   TriaxialSample sample() const;
   double axialStress() const;
   double lateralStress() const;
+  const std::vector<TriaxialSample>& samples() const { return samples_; }
 
  private:
   void driveLateralServo();
-  void capServoSpeed();
+  void driveAxialServo();
 
   System& system_;
   TriaxialCell cell_;
   TriaxialParams params_;
   StressServo servo_;
-  double height0_ = 0.0, volume0_ = 0.0;  // at the end of consolidation
-  double shear_start_time_ = 0.0;
+  TriaxialState state_;
+  std::vector<TriaxialSample> samples_;
 };
 
 }  // namespace dem

@@ -63,7 +63,10 @@ TEST(SimpleShearSlow, CyclicConstantVolumeBuildsPorePressureWithCyclesAndAmplitu
   NgiSpecimen s = growNgiSpecimen();
   SimpleShearParams p = quickShear();
   p.vertical_stress = 100e3;
-  p.max_cycles = 4;
+  // Three cycles, and a stop above the 95 % the large amplitude nears in the
+  // third, so both runs complete every cycle and can be compared one by one.
+  p.max_cycles = 3;
+  p.stop_pore_pressure_ratio = 0.99;
   p.record_every = 1000;
   SimpleShearTest(s.system, s.stack, p).consolidate();
   auto cycle = [&](double amplitude, double frequency) {
@@ -80,9 +83,9 @@ TEST(SimpleShearSlow, CyclicConstantVolumeBuildsPorePressureWithCyclesAndAmplitu
   };
   const CyclicResult large = cycle(0.003, 17.0);
   const CyclicResult small = cycle(0.001, 50.0);
-  ASSERT_EQ(large.peak_ue_per_cycle.size(), 4u);
-  ASSERT_EQ(small.peak_ue_per_cycle.size(), 4u);
-  for (std::size_t k = 1; k < 4; ++k) {
+  ASSERT_EQ(large.peak_ue_per_cycle.size(), 3u);
+  ASSERT_EQ(small.peak_ue_per_cycle.size(), 3u);
+  for (std::size_t k = 1; k < 3; ++k) {
     EXPECT_GT(large.peak_ue_per_cycle[k], large.peak_ue_per_cycle[k - 1]);
     EXPECT_GT(small.peak_ue_per_cycle[k], small.peak_ue_per_cycle[k - 1]);
     EXPECT_GT(large.peak_ue_per_cycle[k], small.peak_ue_per_cycle[k]);

@@ -1,0 +1,122 @@
+#include "cli_sweep.h"
+
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include "progress.h"
+#include "sweep_run.h"
+
+namespace dem {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct SweepArgs {
+  std::string sweep_file;
+  std::string out;
+  int threads = 0;
+  bool list = false;
+  bool summary_only = false;
+};
+
+constexpr char kFooter[] = R"(
+A sweep file names a case and the overrides of each point (see protocols/sweep_file.h):
+  [sweep]  name = "friction_study", case = "../quick/cdss_quick.toml" (relative to the sweep file)
+  [grid]   "material.friction" = [0.3, 0.475]       every combination of the lists
+  [list]   "case.seed" = [1, 2]                      zipped: point k takes value k of each
+  [set]    "cyclic.max_cycles" = 3                   the same for every point
+Every point is checked before anything runs. Point k runs in DIR/<k>_<swept values>/ (as `dem run`);
+running the sweep again skips finished points and resumes killed ones from their checkpoints. At the
+end DIR/summary.csv and DIR/summary.h5 hold one row per point (swept values, status, every summary
+number of its result); the exit status is 1 if a point failed or is missing.
+
+Running the points elsewhere: --list prints one complete `dem run ... --resume` command per point,
+one per line, so
+  dem sweep s.toml --list | parallel -j2                           (GNU parallel, 2 at a time)
+  dem sweep s.toml --list | sed -n "${SLURM_ARRAY_TASK_ID}p" | sh  (a Slurm array, --array=1-<points>)
+run them (again: finished points are skipped, killed ones resume), and then
+  dem sweep s.toml --summary-only
+writes the summary from the folders. Give --list and --summary-only the same --out.)";
+
+CLI::Validator threadCount() {
+  return CLI::Validator(
+      [](std::string& value) -> std::string {
+        try {
+          std::size_t used = 0;
+          const int n = std::stoi(value, &used);
+          if (used == value.size() && n >= 1) return "";
+        } catch (const std::exception&) {
+        }
+        return "--threads must be a whole number >= 1, got '" + value + "'";
+      },
+      "INT >= 1");
+}
+
+// One word for a POSIX shell, whatever it holds.
+std::string shellQuote(const std::string& word) {
+  std::string out = "'";
+  for (const char c : word) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
+void listCommands(const Sweep& sweep, const fs::path& out, int threads) {
+  std::error_code ec;
+  fs::path dem = fs::read_symlink("/proc/self/exe", ec);
+  if (ec) throw std::runtime_error("cannot find the dem binary's path (/proc/self/exe): " + ec.message());
+  const fs::path root = fs::absolute(out).lexically_normal();
+  for (const SweepPoint& p : sweep.points) {
+    std::string line = shellQuote(dem.string()) + " run " + shellQuote(sweep.case_file.string()) + " --out " +
+                       shellQuote(pointFolder(root, p).string()) + " --resume";
+    if (threads > 0) line += " --threads " + std::to_string(threads);
+    for (const std::string& a : p.assignments()) line += " --set " + shellQuote(a);
+    std::cout << line << '\n';
+  }
+}
+
+}  // namespace
+
+void addSweepCommand(CLI::App& app) {
+  auto args = std::make_shared<SweepArgs>();
+  CLI::App* cmd = app.add_subcommand("sweep", "run a parameter study: every point of a sweep file, then its summary");
+  cmd->footer(kFooter);
+  cmd->add_option("sweep", args->sweep_file, "sweep file (TOML)")->required();
+  cmd->add_option("--out", args->out, "output folder (default: out/<sweep name>)");
+  cmd->add_option("--threads", args->threads, "OpenMP threads per point (default: OpenMP's default)")
+      ->check(threadCount());
+  CLI::Option* list =
+      cmd->add_flag("--list", args->list, "print one `dem run` shell command per point instead of running");
+  cmd->add_flag("--summary-only", args->summary_only, "only write the summary from the point folders")->excludes(list);
+  cmd->callback([args] {
+    const Sweep sweep = readSweepFile(args->sweep_file);
+    const fs::path out = args->out.empty() ? fs::path("out") / sweep.name : fs::path(args->out);
+    if (args->list) {
+      listCommands(sweep, out, args->threads);
+      return;
+    }
+    SweepReport report;
+    if (args->summary_only) {
+      report = collectSweep(sweep, out);
+      std::cerr << "dem: sweep " << sweep.name << ": " << report.finished << " finished, " << report.failed
+                << " failed, " << report.missing << " missing of " << sweep.points.size() << " points\n";
+    } else {
+      SweepOptions o;
+      o.out_dir = out;
+      o.threads = args->threads;
+      o.log = &std::cerr;
+      o.interactive = isTerminal(std::cerr);
+      report = runSweep(sweep, o);
+    }
+    std::cout << report.csv.string() << '\n';
+    if (report.failed + report.missing > 0)
+      throw std::runtime_error(std::to_string(report.failed + report.missing) + " of " +
+                               std::to_string(sweep.points.size()) + " points are not finished (" +
+                               std::to_string(report.failed) + " failed, " + std::to_string(report.missing) +
+                               " missing); see " + report.csv.string());
+  });
+}
+
+}  // namespace dem

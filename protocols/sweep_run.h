@@ -1,0 +1,73 @@
+// `dem sweep`: every point of a sweep run one after the other in this process
+// (each through runCase with resume, so a finished point is skipped and a
+// killed one continues from its checkpoint), then the summary table of the
+// whole study. The same summary can be collected from the point folders alone,
+// after the points were run elsewhere (`dem sweep --list | parallel`).
+//
+// <out>/<point folder>/    what `dem run --out <point folder>` leaves: result.h5, ...;
+//                          sweep_error.txt when the point failed in a sweep (its message)
+// <out>/summary.csv        one row per point, in point order. Columns:
+//                            index, folder, one per swept key (named by the key, the value
+//                            as written in the sweep file), status (finished, failed or
+//                            missing), message (why not finished; empty otherwise), then every
+//                            summary scalar of the results, headed "name [unit]" (unit "-" for
+//                            plain numbers), the union over points in first-seen order; an
+//                            empty cell where a point has no such scalar. Numbers are written
+//                            with the digits that read back to the same double (SI units).
+// <out>/summary.h5         the same table:
+//                            /           attributes format = "dem-sweep-summary", format_version = 1
+//                                        (int32), sweep_name, sweep_file, case_file (strings)
+//                            /points/<column>       1-D float64 [points], attribute unit: index,
+//                                        status_code (0 finished, 1 failed, 2 missing), each swept key
+//                                        whose value is a number (in SI; NaN for "auto"), every
+//                                        summary scalar (NaN where a point has none)
+//                            /points_text/<column>  1-D variable-length UTF-8 strings [points]:
+//                                        folder, status, message, each swept key as written
+//                          Both groups keep their columns in creation order.
+// Both summary files are written under a temporary name and renamed.
+#pragma once
+
+#include <cstddef>
+#include <filesystem>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "results_file.h"
+#include "sweep_file.h"
+
+namespace dem {
+
+struct SweepOptions {
+  std::filesystem::path out_dir;
+  int threads = 0;              // 0: OpenMP's default
+  std::ostream* log = nullptr;  // point lines and the runs' progress (nullptr: standard error)
+  bool interactive = false;     // the runs rewrite one progress line (a terminal)
+};
+
+enum class PointStatus { Finished, Failed, Missing };
+const char* pointStatusName(PointStatus s);
+
+struct PointRecord {
+  PointStatus status = PointStatus::Missing;
+  std::string message;          // why not finished
+  std::vector<Scalar> summary;  // of a finished point
+};
+
+struct SweepReport {
+  std::vector<PointRecord> points;  // one per sweep point, in order
+  std::size_t finished = 0, failed = 0, missing = 0;
+  std::filesystem::path csv, h5;
+};
+
+// Runs every point not finished yet, then writes the summary. A point that
+// throws is recorded as failed and the sweep goes on with the next one.
+SweepReport runSweep(const Sweep& sweep, const SweepOptions& options);
+
+// Only reads the point folders and writes the summary (--summary-only).
+SweepReport collectSweep(const Sweep& sweep, const std::filesystem::path& out_dir);
+
+// The folder of a point.
+std::filesystem::path pointFolder(const std::filesystem::path& out_dir, const SweepPoint& p);
+
+}  // namespace dem

@@ -1,0 +1,241 @@
+// `dem run` end to end on a tiny cyclic case: the results file holds what the
+// run measured, and a run killed with SIGKILL mid-phase and resumed ends in
+// the same bits as one never interrupted (on another thread count, too).
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "case_file.h"
+#include "results_file.h"
+
+namespace fs = std::filesystem;
+using namespace dem;
+
+namespace {
+
+// About 200 spheres in a 4-ring stack, one cycle: a few seconds.
+const char* const kTinyCase = R"(
+[case]
+name = "tiny_cdss"
+test = "cyclic_simple_shear"
+seed = 5
+
+[material]
+radius_min = "0.1 mm"
+radius_max = "0.15 mm"
+friction = 0.5
+
+[apparatus]
+diameter = "2.4 mm"
+height = "1.2 mm"
+rings = 4
+
+[specimen]
+porosity = 0.45
+porosity_control = "none"
+growth_friction = 0.1
+growth_stages = 10
+max_settle_steps = 2000
+
+[numerics]
+max_inertial_number = 3e-3
+
+[consolidation]
+stress = "100 kPa"
+unbalanced_ratio = 0.02
+creep = 1e-4
+
+[cyclic]
+strain_amplitude = "0.3 %"
+frequency = "2 Hz"
+max_cycles = 1
+
+[loading]
+record_every = 200
+
+[output]
+snapshot_every = 5000
+checkpoint_steps = 3000
+)";
+
+fs::path scratch(const std::string& name) {
+  const fs::path dir = fs::path(DEM_TEST_OUTPUT_DIR) / "run_resume" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir;
+}
+
+fs::path writeCase(const fs::path& dir) {
+  const fs::path p = dir / "tiny.toml";
+  std::ofstream(p) << kTinyCase;
+  return p;
+}
+
+// Runs dem with arguments, standard error to `log`; returns the exit status.
+int runDem(const std::vector<std::string>& args, const fs::path& log) {
+  std::string cmd = std::string("OMP_WAIT_POLICY=PASSIVE '") + DEM_BINARY + "'";
+  for (const std::string& a : args) cmd += " '" + a + "'";
+  cmd += " >/dev/null 2>'" + log.string() + "'";
+  const int status = std::system(cmd.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+std::size_t countOf(const std::string& text, const std::string& what) {
+  std::size_t n = 0;
+  for (auto pos = text.find(what); pos != std::string::npos; pos = text.find(what, pos + 1)) ++n;
+  return n;
+}
+
+bool sameBits(const std::vector<double>& a, const std::vector<double>& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(double)) == 0;
+}
+
+// Timings differ between runs; everything else must not.
+bool isTiming(const std::string& name) {
+  return name.rfind("wall_s", 0) == 0 || name.find("per_s") != std::string::npos;
+}
+
+void expectSameResults(const fs::path& a_path, const fs::path& b_path) {
+  const ResultFile a = readResultFile(a_path), b = readResultFile(b_path);
+  ASSERT_EQ(a.tables.size(), b.tables.size());
+  for (std::size_t t = 0; t < a.tables.size(); ++t) {
+    ASSERT_EQ(a.tables[t].columns.size(), b.tables[t].columns.size()) << a.tables[t].name;
+    for (std::size_t c = 0; c < a.tables[t].columns.size(); ++c)
+      EXPECT_TRUE(sameBits(a.tables[t].columns[c].values, b.tables[t].columns[c].values))
+          << a.tables[t].name << "/" << a.tables[t].columns[c].name;
+  }
+  ASSERT_EQ(a.summary.size(), b.summary.size());
+  for (std::size_t k = 0; k < a.summary.size(); ++k) {
+    if (isTiming(a.summary[k].name)) continue;
+    EXPECT_EQ(std::memcmp(&a.summary[k].value, &b.summary[k].value, sizeof(double)), 0) << a.summary[k].name;
+  }
+  ASSERT_EQ(a.snapshot_count, b.snapshot_count);
+  for (std::size_t k = 0; k < a.snapshot_count; ++k) {
+    const ParticleSnapshot sa = readSnapshot(a_path, k), sb = readSnapshot(b_path, k);
+    EXPECT_EQ(sa.step, sb.step) << "snapshot " << k;
+    EXPECT_TRUE(sameBits(sa.position, sb.position)) << "snapshot " << k;
+    EXPECT_TRUE(sameBits(sa.velocity, sb.velocity)) << "snapshot " << k;
+    EXPECT_TRUE(sameBits(sa.contact_force, sb.contact_force)) << "snapshot " << k;
+    EXPECT_EQ(sa.id, sb.id) << "snapshot " << k;
+  }
+}
+
+}  // namespace
+
+TEST(RunCase, WritesACompleteResultWithTheResolvedCase) {
+  const fs::path dir = scratch("complete");
+  const fs::path case_file = writeCase(dir);
+  ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "out").string()}, dir / "log.txt"), 0)
+      << slurp(dir / "log.txt");
+  const fs::path result = dir / "out" / "result.h5";
+  ASSERT_TRUE(isCompleteResult(result));
+  EXPECT_TRUE(fs::exists(dir / "out" / "result.xmf"));
+  EXPECT_FALSE(fs::exists(dir / "out" / "work")) << "the working files go once the result is whole";
+  const ResultFile r = readResultFile(result);
+  // The stored case reads back as the case that ran.
+  EXPECT_EQ(Case::fromText(r.meta.case_text, "stored").resolvedToml(), Case::fromFile(case_file).resolvedToml());
+  auto scalar = [&](const std::string& name) {
+    for (const Scalar& s : r.summary)
+      if (s.name == name) return s;
+    ADD_FAILURE() << "no summary value " << name;
+    return Scalar{};
+  };
+  EXPECT_GT(scalar("particles").value, 100.0);
+  EXPECT_GT(scalar("ue_1").value, 0.0);
+  EXPECT_EQ(scalar("ue_1").unit, "-");
+  EXPECT_EQ(scalar("cycles_run").value, 1.0);
+  bool found_cyclic = false;
+  for (const Table& t : r.tables) {
+    if (t.name != "cyclic") continue;
+    found_cyclic = true;
+    ASSERT_FALSE(t.columns.empty());
+    EXPECT_GT(t.columns.front().values.size(), 10u);
+    for (const Column& c : t.columns) EXPECT_FALSE(c.unit.empty()) << c.name;
+  }
+  EXPECT_TRUE(found_cyclic);
+  EXPECT_GE(r.snapshot_count, 3u) << "generation, consolidation, shear";
+  // Running into the finished folder again is refused; with --resume it reports it done.
+  EXPECT_NE(runDem({"run", case_file.string(), "--out", (dir / "out").string()}, dir / "again.txt"), 0);
+  EXPECT_NE(slurp(dir / "again.txt").find("already holds a finished run"), std::string::npos);
+  EXPECT_EQ(runDem({"run", case_file.string(), "--out", (dir / "out").string(), "--resume"}, dir / "again.txt"), 0);
+}
+
+TEST(RunCase, ResumeAfterSigkillGivesTheSameBits) {
+  const fs::path dir = scratch("resume");
+  const fs::path case_file = writeCase(dir);
+  // The reference: one thread, never interrupted.
+  ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "whole").string(), "--threads", "1"}, dir / "whole.txt"),
+            0)
+      << slurp(dir / "whole.txt");
+
+  // The same case on two threads, killed once it has checkpointed inside the cyclic phase.
+  const fs::path log = dir / "killed.txt";
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) {
+    const std::string out = (dir / "killed").string(), err = log.string(), cf = case_file.string();
+    freopen(err.c_str(), "w", stderr);
+    freopen("/dev/null", "w", stdout);
+    setenv("OMP_WAIT_POLICY", "PASSIVE", 1);
+    execl(DEM_BINARY, DEM_BINARY, "run", cf.c_str(), "--out", out.c_str(), "--threads", "2", nullptr);
+    _exit(127);
+  }
+  bool killed = false;
+  for (int k = 0; k < 6000 && !killed; ++k) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (countOf(slurp(log), "checkpoint: shear") >= 2) {
+      kill(child, SIGKILL);
+      killed = true;
+    }
+    int status = 0;
+    if (!killed && waitpid(child, &status, WNOHANG) == child) break;  // finished before we could kill it
+  }
+  int status = 0;
+  waitpid(child, &status, 0);
+  ASSERT_TRUE(killed) << "the run ended before a checkpoint inside the cyclic phase:\n" << slurp(log);
+  ASSERT_TRUE(WIFSIGNALED(status));
+  EXPECT_FALSE(fs::exists(dir / "killed" / "result.h5")) << "a killed run must not leave a result";
+  ASSERT_TRUE(fs::exists(dir / "killed" / "work" / "checkpoint.bin"));
+  // Without --resume the folder is not silently overwritten.
+  EXPECT_NE(runDem({"run", case_file.string(), "--out", (dir / "killed").string()}, dir / "refused.txt"), 0);
+
+  ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "killed").string(), "--threads", "2", "--resume"},
+                   dir / "resumed.txt"),
+            0)
+      << slurp(dir / "resumed.txt");
+  EXPECT_NE(slurp(dir / "resumed.txt").find("resume: shear"), std::string::npos) << slurp(dir / "resumed.txt");
+  expectSameResults(dir / "whole" / "result.h5", dir / "killed" / "result.h5");
+}
+
+TEST(RunCase, ResumeRefusesACheckpointOfAnotherCase) {
+  const fs::path dir = scratch("other_case");
+  const fs::path case_file = writeCase(dir);
+  const fs::path log = dir / "first.txt";
+  // Leave a checkpoint: the run fails on purpose in consolidation (too few
+  // steps allowed), after the checkpoint that follows generation.
+  EXPECT_NE(
+      runDem({"run", case_file.string(), "--out", (dir / "out").string(), "--set", "consolidation.max_steps=1000"},
+             log),
+      0);
+  ASSERT_TRUE(fs::exists(dir / "out" / "work" / "checkpoint.bin")) << slurp(log);
+  EXPECT_NE(runDem({"run", case_file.string(), "--out", (dir / "out").string(), "--resume", "--set",
+                    "consolidation.max_steps=2000"},
+                   dir / "second.txt"),
+            0);
+  EXPECT_NE(slurp(dir / "second.txt").find("different case"), std::string::npos) << slurp(dir / "second.txt");
+}
