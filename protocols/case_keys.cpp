@@ -74,7 +74,10 @@ const KeySpec kKeys[] = {
      "Porosity the growth fills the apparatus to before consolidation; auto: the target porosity. Grow denser "
      "than the target when porosity_control is deletion."},
     {"specimen.growth_friction", Quantity, D::Dimensionless, "0", kAllTests, 0, 10, false, false, "",
-     "Particle friction during generation and consolidation: low makes dense specimens, high loose ones."},
+     "Particle friction during generation. Keep it low: frictional spheres jam early and the growth then overloads them."},
+    {"specimen.consolidation_friction", Quantity, D::Dimensionless, "auto", kAllTests, 0, 10, false, true, "",
+     "Particle friction during the first consolidation (low: dense); auto: material.friction. Reconsolidation "
+     "after deletion uses material.friction."},
     {"specimen.initial_size_fraction", Quantity, D::Fraction, "0.5", kAllTests, 0, 1, true, false, "",
      "Radii start at this share of their final size when placed."},
     {"specimen.growth_stages", Integer, D::Dimensionless, "40", kAllTests, 1, 1e6, false, false, "",

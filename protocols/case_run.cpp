@@ -48,7 +48,8 @@ struct PreparationRow {
 struct RunnerState {
   std::int32_t stage = kGenerate;
   std::int32_t loosen_rounds = 0;
-  std::int32_t pad[2] = {0, 0};
+  std::int32_t strict_consolidation = 0;  // the present consolidation is the last one before shear
+  std::int32_t pad = 0;
   std::uint64_t snapshots = 0;
   std::uint64_t particles_generated = 0;
   std::uint64_t particles_deleted = 0;
@@ -56,7 +57,7 @@ struct RunnerState {
   double wall_s[3] = {0, 0, 0};        // per stage, s of wall clock (not counting lost work)
   double porosity_generated = 0.0;
   double deletion_from = 0.0, deletion_aim = 0.0;  // porosity before the last deletion and the one it aimed at
-  double compaction_share = 0.5;                   // share of a deletion's loosening that reconsolidation takes back, -
+  double compaction_share = 0.1;                   // share of a deletion's loosening that reconsolidation takes back, -
   double time_step = 0.0, mass_scale = 1.0, critical_step = 0.0;
   double inertial_number = 0.0;
   std::int64_t started_unix = 0;
@@ -218,7 +219,9 @@ void Runner::generate() {
 
 void Runner::beginConsolidation() {
   if (!test_) test_ = makeLabTest(case_, system_, apparatus_);
-  test_->beginConsolidation();
+  // Without porosity control the first consolidation is the last one.
+  state_.strict_consolidation = case_.text("specimen.porosity_control") == "none";
+  test_->beginConsolidation(state_.strict_consolidation != 0);
 }
 
 // Consolidation ended: correct the porosity, loosen by deletion, or go on to shear.
@@ -253,24 +256,37 @@ void Runner::consolidationFinished() {
         throw RunError(m.str());
       }
       // Reconsolidation takes back part of what a deletion loosens: aim past the
-      // target by the share the last round lost (a first guess of one half).
+      // target by the share the last round lost (a first guess of a tenth: with friction, little).
       if (state_.loosen_rounds > 0 && state_.deletion_aim > state_.deletion_from)
         state_.compaction_share =
             std::clamp((state_.deletion_aim - r.porosity) / (state_.deletion_aim - state_.deletion_from), 0.0, 0.8);
-      const double aim = r.porosity + (target - r.porosity) / (1.0 - state_.compaction_share);
+      // Under-aim a little (0.85 of the share) so the rounds close in from below:
+      // deletion cannot undo an overshoot.
+      const double aim = r.porosity + (target - r.porosity) / (1.0 - 0.85 * state_.compaction_share);
       state_.deletion_from = r.porosity;
       state_.deletion_aim = aim;
       const std::size_t deleted = loosenByDeletion(system_, region, aim, loosenSeed(case_, state_.loosen_rounds));
       state_.particles_deleted += deleted;
+      // Reconsolidate with the material's friction: a frictionless packing
+      // would close every hole the deletion left and return to its density.
+      system_.setLaw(linearSpringLaw(caseLaw(case_, case_.number("material.friction"))));
       ++state_.loosen_rounds;
       s.str("");
       s << "consolidate: deleted " << deleted << " spheres, aiming at porosity " << aim << " (round "
         << state_.loosen_rounds << ")";
       progress_.note(s.str());
       system_.updateNeighbours();
-      test_->beginConsolidation();
+      state_.strict_consolidation = 0;
+      test_->beginConsolidation(false);
       return;
     }
+  }
+  if (!state_.strict_consolidation) {
+    // The porosity is right: let the specimen settle fully before shear.
+    progress_.note("consolidate: porosity on target; settling until the creep stops");
+    state_.strict_consolidation = 1;
+    test_->beginConsolidation(true);
+    return;
   }
   snapshot("consolidate");
   state_.stage = kShear;

@@ -104,8 +104,11 @@ GrowthParams caseGrowth(const Case& c) {
 }
 
 TimeStepChoice applyLoadingNumerics(const Case& c, System& system) {
-  // Consolidation keeps the growth friction, as PFC users densify a specimen;
-  // the material's friction comes in at the start of shear.
+  // The consolidation friction sets the density, as PFC users control it; the
+  // material's friction comes in for shear at the latest.
+  const double friction = c.isAuto("specimen.consolidation_friction") ? c.number("material.friction")
+                                                                      : c.number("specimen.consolidation_friction");
+  system.setLaw(linearSpringLaw(caseLaw(c, friction)));
   const double safety = c.number("numerics.time_step_safety");
   // The critical step with the masses as they are, at scale 1.
   system.setMassScale(1.0);

@@ -34,8 +34,10 @@ class LabTest {
  public:
   virtual ~LabTest() = default;
 
-  // Consolidation to the case's stress; advance() returns true once in equilibrium.
-  virtual void beginConsolidation() = 0;
+  // Consolidation to the case's stress; advance() returns true once in
+  // equilibrium. A strict one also waits for the specimen to stop creeping
+  // (the state shear starts from); a preliminary one, between deletions, does not.
+  virtual void beginConsolidation(bool strict = true) = 0;
   virtual bool advanceConsolidation(std::uint64_t max_steps) = 0;
   // Shear (or cycling): begin() locks rotations and records the first sample.
   virtual void beginShear() = 0;

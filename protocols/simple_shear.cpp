@@ -83,8 +83,9 @@ CyclicResult SimpleShearTest::shearCyclic() {
 
 // --- Consolidation.
 
-void SimpleShearTest::beginConsolidation() {
+void SimpleShearTest::beginConsolidation(bool strict) {
   state_ = SimpleShearState{};
+  state_.strict = strict ? 1 : 0;
   state_.servo_max_speed = servoSpeedLimit(system_);
   state_.height_at_check = stack_.specimenHeight(system_);
 }
@@ -107,7 +108,8 @@ bool SimpleShearTest::advanceConsolidation(std::uint64_t max_steps) {
     // wall that has stopped: a servo that keeps pushing hides a creeping specimen.
     if (state_.steps % 1000 == 0) {
       const double height = stack_.specimenHeight(system_);
-      const bool settled = std::abs(height - state_.height_at_check) < params_.consolidation_creep * height;
+      const bool settled =
+          !state_.strict || std::abs(height - state_.height_at_check) < params_.consolidation_creep * height;
       state_.height_at_check = height;
       if (settled && std::abs(verticalStress() - target) < params_.consolidation_tolerance * target &&
           unbalancedForceRatio(system_) < params_.consolidation_unbalanced) {
@@ -292,7 +294,8 @@ std::vector<LabTest::Metric> SimpleShearTest::metrics() const {
   };
   m.push_back({"sigma_v0", state_.sigma_v0, "Pa"});
   m.push_back({"ue_1", ueAfter(1), "-"});
-  m.push_back({"ue_50", ueAfter(static_cast<std::size_t>(params_.max_cycles)), "-"});
+  m.push_back({"ue_final", ueAfter(peak_ue_per_cycle_.size()), "-"});
+  if (params_.max_cycles >= 50) m.push_back({"ue_50", ueAfter(50), "-"});
   m.push_back({"cycles_run", static_cast<double>(peak_ue_per_cycle_.size()), "-"});
   m.push_back({"cycles_to_liquefaction", static_cast<double>(state_.cycles_to_liquefaction), "-"});
   return m;

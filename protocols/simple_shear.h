@@ -76,6 +76,7 @@ struct SimpleShearState {
   double cycle_time_step = 0.0;   // cyclic: the step the sine is counted in (fixed at the start), s
   std::uint64_t steps_per_cycle = 0;
   int cycles_to_liquefaction = 0;
+  std::uint8_t strict = 1;    // consolidation: wait for the creep to stop too
   std::uint8_t finished = 0;  // a byte, not a bool: read back from checkpoints
 };
 
@@ -91,7 +92,7 @@ class SimpleShearTest : public LabTest {
   CyclicResult shearCyclic();
 
   // The phases in chunks (the case runner).
-  void beginConsolidation() override;
+  void beginConsolidation(bool strict = true) override;
   bool advanceConsolidation(std::uint64_t max_steps) override;
   void beginShear() override;
   bool advanceShear(std::uint64_t max_steps) override;

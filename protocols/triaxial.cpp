@@ -84,7 +84,7 @@ std::vector<TriaxialSample> TriaxialTest::shear() {
 
 // --- Consolidation.
 
-void TriaxialTest::beginConsolidation() {
+void TriaxialTest::beginConsolidation(bool /*strict: the triaxial servo holds the stress through shear*/) {
   state_ = TriaxialState{};
   state_.servo_max_speed = servoSpeedLimit(system_);
 }

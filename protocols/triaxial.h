@@ -63,7 +63,7 @@ class TriaxialTest : public LabTest {
   std::vector<TriaxialSample> shear();
 
   // The phases in chunks (the case runner).
-  void beginConsolidation() override;
+  void beginConsolidation(bool strict = true) override;
   bool advanceConsolidation(std::uint64_t max_steps) override;
   void beginShear() override;
   bool advanceShear(std::uint64_t max_steps) override;

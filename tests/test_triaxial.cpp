@@ -4,6 +4,7 @@
 #include <algorithm>
 
 #include "apparatus.h"
+#include "measurements.h"
 #include "protocol_support.h"
 #include "specimen.h"
 #include "test_support.h"
@@ -17,6 +18,10 @@ namespace {
 struct Result {
   std::vector<TriaxialSample> samples;
   double porosity_after_consolidation = 0.0;
+  // At the end of consolidation: the walls' stresses and the specimen's own
+  // Love-Weber stress (compression positive), Pa.
+  double wall_axial = 0.0, wall_lateral = 0.0;
+  Eigen::Matrix3d love_weber = Eigen::Matrix3d::Zero();
 };
 
 // Grown with growth_friction to the target porosity, consolidated at 100 kPa
@@ -41,6 +46,9 @@ Result runTriaxial(double growth_friction, double target_porosity, double final_
   test.consolidate();
   Result r;
   r.porosity_after_consolidation = test.sample().porosity;
+  r.wall_axial = test.axialStress();
+  r.wall_lateral = test.lateralStress();
+  r.love_weber = averageStress(s, cell.specimenRegion(s));
   s.setLaw(linearSpringLaw(sandLaw(0.5)));
   r.samples = test.shear();
   return r;
@@ -76,6 +84,13 @@ TEST(Triaxial, DenseSpecimenDilatesAfterAPeakAndALooseOneContracts) {
   ASSERT_GT(dense.samples.size(), 5u);
   ASSERT_GT(loose.samples.size(), 5u);
   EXPECT_LT(dense.porosity_after_consolidation, loose.porosity_after_consolidation - 0.03);
+
+  // At equilibrium the walls carry what the contacts inside carry: the
+  // specimen's Love-Weber stress equals the wall stresses within 5 %.
+  for (const Result* r : {&dense, &loose}) {
+    EXPECT_NEAR(r->love_weber(2, 2), r->wall_axial, 0.05 * r->wall_axial);
+    EXPECT_NEAR(0.5 * (r->love_weber(0, 0) + r->love_weber(1, 1)), r->wall_lateral, 0.05 * r->wall_lateral);
+  }
 
   // Both start from the isotropic state.
   EXPECT_NEAR(dense.samples.front().deviator, 0.0, 5e3);
