@@ -239,3 +239,22 @@ TEST(RunCase, ResumeRefusesACheckpointOfAnotherCase) {
             0);
   EXPECT_NE(slurp(dir / "second.txt").find("different case"), std::string::npos) << slurp(dir / "second.txt");
 }
+
+TEST(RunCase, BlowUpStopsWithStepParticleCauseAndADiagnosticSnapshot) {
+  const fs::path dir = scratch("blowup");
+  const fs::path case_file = writeCase(dir);
+  // An overlap bound no packing meets stands in for a blow-up: the guard's path is the same.
+  const fs::path log = dir / "log.txt";
+  EXPECT_NE(runDem({"run", case_file.string(), "--out", (dir / "out").string(), "--set", "numerics.max_overlap=1e-9"},
+                   log),
+            0);
+  const std::string text = slurp(log);
+  EXPECT_NE(text.find("blew up at step"), std::string::npos) << text;
+  EXPECT_NE(text.find("particles "), std::string::npos) << text;
+  EXPECT_NE(text.find("Likely cause"), std::string::npos) << text;
+  EXPECT_TRUE(fs::exists(dir / "out" / "blowup_snapshot.h5"));
+  EXPECT_FALSE(fs::exists(dir / "out" / "result.h5")) << "a failed run leaves no result";
+  const ParticleSnapshot snap = readSnapshotFile(dir / "out" / "blowup_snapshot.h5");
+  EXPECT_GT(snap.id.size(), 100u);
+  EXPECT_FALSE(snap.contact_pairs.empty());
+}
