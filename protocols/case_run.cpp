@@ -181,15 +181,19 @@ void Runner::checkHealth() {
   }
   std::ostringstream msg;
   msg << "the simulation blew up at step " << system_.stepCount() << " (" << kStageNames[state_.stage]
-      << "): " << b->what << ". Likely cause: "
-      << (b->kind == BlowUp::Kind::NonFinite
-              ? "a time step above the critical step, or a wall driven faster than the particles can follow"
-              : "contacts too soft for the load or a step too large")
-      << " (time step " << system_.timeStep() << " s, critical " << system_.criticalTimeStep() << " s, mass scale "
-      << system_.massScale()
-      << "); lower numerics.time_step, raise numerics.mass_scale or check consolidation.stress against "
-         "material.contact_modulus. Diagnostic snapshot: "
-      << diag.string();
+      << "): " << b->what << ". Likely cause: ";
+  if (state_.stage == kGenerate)
+    msg << "the growth jammed the spheres and kept expanding them (growth takes its own stable step); lower "
+           "specimen.growth_friction or raise specimen.generation_porosity";
+  else
+    msg << (b->kind == BlowUp::Kind::NonFinite
+                ? "a time step above the critical step, or a wall driven faster than the particles can follow"
+                : "contacts too soft for the load or a step too large")
+        << " (time step " << system_.timeStep() << " s, critical " << system_.criticalTimeStep() << " s, mass scale "
+        << system_.massScale()
+        << "); lower numerics.time_step, raise numerics.mass_scale or check consolidation.stress against "
+           "material.contact_modulus";
+  msg << ". Diagnostic snapshot: " << diag.string();
   throw RunError(msg.str());
 }
 
