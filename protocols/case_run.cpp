@@ -57,7 +57,7 @@ struct RunnerState {
   double wall_s[3] = {0, 0, 0};        // per stage, s of wall clock (not counting lost work)
   double porosity_generated = 0.0;
   double deletion_from = 0.0, deletion_aim = 0.0;  // porosity before the last deletion and the one it aimed at
-  double compaction_share = 0.1;                   // share of a deletion's loosening that reconsolidation takes back, -
+  double compaction_share = 0.0;                   // share of a deletion's loosening that reconsolidation takes back, -
   double time_step = 0.0, mass_scale = 1.0, critical_step = 0.0;
   double inertial_number = 0.0;
   std::int64_t started_unix = 0;
@@ -90,6 +90,13 @@ void writeFileAtomically(const fs::path& path, const std::string& bytes) {
   ::fsync(fd);
   ::close(fd);
   fs::rename(tmp, path);
+}
+
+std::string shortNumber(double v) {
+  std::ostringstream s;
+  s.precision(3);
+  s << v;
+  return s.str();
 }
 
 ParticleSnapshot takeSnapshot(const System& system, const std::string& phase, bool contacts) {
@@ -260,7 +267,7 @@ void Runner::consolidationFinished() {
         throw RunError(m.str());
       }
       // Reconsolidation takes back part of what a deletion loosens: aim past the
-      // target by the share the last round lost (a first guess of a tenth: with friction, little).
+      // target by the share the last round lost (none at first: with friction, little).
       if (state_.loosen_rounds > 0 && state_.deletion_aim > state_.deletion_from)
         state_.compaction_share =
             std::clamp((state_.deletion_aim - r.porosity) / (state_.deletion_aim - state_.deletion_from), 0.0, 0.8);
@@ -327,7 +334,8 @@ void Runner::runLongPhase(bool shear) {
     else
       progress_.update(state_.steps[kConsolidate], -1.0,
                        {"stress", test_->controlledStress() / 1e3,
-                        "kPa of " + formatQuantity(test_->consolidationStress(), Dimension::Stress)});
+                        "kPa of " + formatQuantity(test_->consolidationStress(), Dimension::Stress) +
+                            ", unbalanced-force ratio " + shortNumber(unbalancedForceRatio(system_))});
     const double since = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint_).count();
     const bool by_steps = checkpoint_steps > 0 && system_.stepCount() - last_checkpoint_step_ >= checkpoint_steps;
     if (!done && (by_steps || since >= checkpoint_s)) checkpoint();

@@ -24,18 +24,22 @@ struct SweepArgs {
 };
 
 constexpr char kFooter[] = R"(
-A sweep file names a case and the overrides of each point (see protocols/sweep_file.h):
+A sweep file names a case, or several, and the overrides of each point (see protocols/sweep_file.h):
   [sweep]  name = "friction_study", case = "../quick/cdss_quick.toml" (relative to the sweep file)
+           or, for several case files, cases = ["a.toml", "b.toml"] instead of case
   [grid]   "material.friction" = [0.3, 0.475]       every combination of the lists
   [list]   "case.seed" = [1, 2]                      zipped: point k takes value k of each
-  [set]    "cyclic.max_cycles" = 3                   the same for every point
-Every point is checked before anything runs. Point k runs in DIR/<k>_<swept values>/ (as `dem run`);
-running the sweep again skips finished points and resumes killed ones from their checkpoints. At the
-end DIR/summary.csv and DIR/summary.h5 hold one row per point (swept values, status, every summary
-number of its result); the exit status is 1 if a point failed or is missing.
+  [set]    "cyclic.max_cycles" = 3                   the same for every point (and every case file)
+Each case file is crossed with the [grid] and [list] points (the case files varying slowest); with
+cases = [...] both may be left out: one point per case file, e.g. a study's whole set of runs.
+Every point is checked before anything runs. Point k runs in DIR/<k>_<swept values>/ (as `dem run`),
+or DIR/<k>_<case name>_<swept values>/ for cases = [...]; running the sweep again skips finished
+points and resumes killed ones from their checkpoints. At the end DIR/summary.csv and DIR/summary.h5
+hold one row per point (its case for cases = [...], swept values, status, every summary number of
+its result); the exit status is 1 if a point failed or is missing.
 
-Running the points elsewhere: --list prints one complete `dem run ... --resume` command per point,
-one per line, so
+Running the points elsewhere: --list prints one complete `dem run <the point's case file> ... --resume`
+command per point, one per line, so
   dem sweep s.toml --list | parallel -j2                           (GNU parallel, 2 at a time)
   dem sweep s.toml --list | sed -n "${SLURM_ARRAY_TASK_ID}p" | sh  (a Slurm array, --array=1-<points>)
 run them (again: finished points are skipped, killed ones resume), and then
@@ -69,7 +73,7 @@ void listCommands(const Sweep& sweep, const fs::path& out, int threads) {
   if (ec) throw std::runtime_error("cannot find the dem binary's path (/proc/self/exe): " + ec.message());
   const fs::path root = fs::absolute(out).lexically_normal();
   for (const SweepPoint& p : sweep.points) {
-    std::string line = shellQuote(dem.string()) + " run " + shellQuote(sweep.case_file.string()) + " --out " +
+    std::string line = shellQuote(dem.string()) + " run " + shellQuote(p.case_file.string()) + " --out " +
                        shellQuote(pointFolder(root, p).string()) + " --resume";
     if (threads > 0) line += " --threads " + std::to_string(threads);
     for (const std::string& a : p.assignments()) line += " --set " + shellQuote(a);

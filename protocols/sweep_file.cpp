@@ -88,6 +88,21 @@ std::string slug(const std::string& written) {
   return out.empty() ? "x" : out;
 }
 
+// A case name in a folder name: letters, digits and . + - _; anything else
+// becomes - ("a b/c" -> "a-b-c").
+std::string nameSlug(const std::string& name) {
+  std::string out;
+  for (const char c : name) {
+    const bool keep = (c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '.' ||
+                      c == '+' || c == '-' || c == '_';
+    if (keep)
+      out += c;
+    else if (out.empty() || out.back() != '-')
+      out += '-';
+  }
+  return out.empty() || out == "-" ? "case" : out;
+}
+
 // Every key of a [grid], [list] or [set] table; dotted TOML keys
 // (material.friction = ...) are nested tables and are flattened back.
 void collect(const toml::table& table, const std::string& prefix, const std::string& section, std::vector<Entry>& out) {
@@ -108,6 +123,26 @@ std::string readText(const fs::path& path) {
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+std::string readCaseText(const fs::path& file, const fs::path& sweep_file) {
+  std::ifstream in(file, std::ios::binary);
+  if (!in) throw SweepError(sweep_file.string() + ": cannot read the case file " + file.string());
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// The case file's own case.name, for folder names and the summary's case
+// column; its stem where it has none (a sweep may give it, or the case is
+// refused when its points are built, with Case's own message).
+std::string caseNameOf(const std::string& text, const fs::path& file) {
+  try {
+    const toml::table doc = toml::parse(text, file.string());
+    if (const auto name = doc["case"]["name"].value<std::string>()) return *name;
+  } catch (const toml::parse_error&) {
+  }
+  return file.stem().string();
 }
 
 // A CaseError for a point, said in the sweep's terms: the line of the
@@ -175,20 +210,26 @@ Sweep readSweepFile(const fs::path& path) {
     if (entries.size() == before)
       throw SweepError(where + ": [" + name + "] is empty; give it at least one case key, or remove it");
   }
-  if (head == nullptr) throw SweepError(source + ": no [sweep] section; it needs at least case = \"<case file>\"");
+  if (head == nullptr)
+    throw SweepError(source + ": no [sweep] section; it needs at least case = \"<case file>\" (or cases = [...])");
 
   // [sweep]
-  long case_line = 0;
-  std::string case_text;
+  const toml::node* case_node = nullptr;   // case = "..."
+  const toml::node* cases_node = nullptr;  // cases = [...]
   sweep.name = path.stem().string();
   for (auto&& [key, node] : *head) {
     const std::string name(key.str());
     const std::string where = at(path, lineOf(node));
-    if (name != "name" && name != "case")
-      throw SweepError(where + ": unknown key 'sweep." + name + "'; [sweep] holds name and case");
+    if (name != "name" && name != "case" && name != "cases")
+      throw SweepError(where + ": unknown key 'sweep." + name + "'; [sweep] holds name and case (or cases)");
+    if (name == "cases") {
+      cases_node = &node;
+      continue;
+    }
     const auto* s = node.as_string();
     if (s == nullptr || s->get().empty())
-      throw SweepError(where + ": sweep." + name + " must be a quoted, non-empty text");
+      throw SweepError(where + ": sweep." + name + " must be a quoted, non-empty text" +
+                       (name == "case" && node.is_array() ? "; several case files go in cases = [...]" : ""));
     if (name == "name") {
       sweep.name = s->get();
       if (sweep.name == "." || sweep.name == ".." ||
@@ -196,20 +237,54 @@ Sweep readSweepFile(const fs::path& path) {
         throw SweepError(where + ": sweep.name = \"" + sweep.name +
                          "\" names the output folder; it cannot be . or .. or hold a slash");
     } else {
-      case_text = s->get();
-      case_line = lineOf(node);
+      case_node = &node;
     }
   }
-  if (case_text.empty()) throw SweepError(at(path, lineOf(*head)) + ": [sweep] needs case = \"<case file>\"");
-  {
-    fs::path c = case_text;
+  if (case_node != nullptr && cases_node != nullptr)
+    throw SweepError(at(path, lineOf(*cases_node)) + ": [sweep] gives both case (line " +
+                     std::to_string(lineOf(*case_node)) +
+                     ") and cases; give one case file as case = \"...\" or several as cases = [...], not both");
+  if (case_node == nullptr && cases_node == nullptr)
+    throw SweepError(at(path, lineOf(*head)) +
+                     ": [sweep] needs case = \"<case file>\", or cases = [\"<case file>\", ...] for several");
+  sweep.multi_case = cases_node != nullptr;
+
+  // The case files, each resolved from the sweep file's folder and named once.
+  std::vector<long> case_lines;
+  auto addCaseFile = [&](const std::string& text, const std::string& what, long line) {
+    fs::path c = text;
     if (c.is_relative()) c = path.parent_path() / c;
     std::error_code ec;
     if (!fs::is_regular_file(c, ec))
-      throw SweepError(at(path, case_line) + ": sweep.case = \"" + case_text + "\": no case file at " +
+      throw SweepError(at(path, line) + ": " + what + " = \"" + text + "\": no case file at " +
                        fs::absolute(c).lexically_normal().string() +
                        " (a relative path is read from the sweep file's folder)");
-    sweep.case_file = fs::canonical(c);
+    const fs::path file = fs::canonical(c);
+    for (std::size_t k = 0; k < sweep.case_files.size(); ++k)
+      if (sweep.case_files[k] == file)
+        throw SweepError(at(path, line) + ": " + what + " = \"" + text + "\" is " + file.string() +
+                         ", already given as sweep.cases[" + std::to_string(k) + "] (line " +
+                         std::to_string(case_lines[k]) + "); name each case file once");
+    sweep.case_files.push_back(file);
+    case_lines.push_back(line);
+  };
+  if (case_node != nullptr) {
+    addCaseFile(case_node->as_string()->get(), "sweep.case", lineOf(*case_node));
+  } else {
+    const std::string where = at(path, lineOf(*cases_node));
+    const auto* array = cases_node->as_array();
+    if (array == nullptr)
+      throw SweepError(where + ": sweep.cases must be an array of case files, e.g. cases = [\"a.toml\", \"b.toml\"]" +
+                       (cases_node->is_string() ? "; a single case file can also be given as case = \"...\"" : ""));
+    if (array->empty()) throw SweepError(where + ": sweep.cases is an empty list; give at least one case file");
+    for (std::size_t k = 0; k < array->size(); ++k) {
+      const toml::node& item = *array->get(k);
+      const std::string what = "sweep.cases[" + std::to_string(k) + "]";
+      const auto* s = item.as_string();
+      if (s == nullptr || s->get().empty())
+        throw SweepError(at(path, lineOf(item)) + ": " + what + " must be a quoted, non-empty case file path");
+      addCaseFile(s->get(), what, lineOf(item));
+    }
   }
 
   // The overrides, in file order (toml++ keeps tables sorted by key).
@@ -243,8 +318,10 @@ Sweep readSweepFile(const fs::path& path) {
     for (const toml::node& item : *array) tomlText(item, at(path, lineOf(item)) + ": [" + e.section + "] " + e.key);
     (e.section == "grid" ? grid : list).push_back(&e);
   }
-  if (grid.empty() && list.empty())
-    throw SweepError(source + ": nothing to sweep; give a [grid] (every combination) or a [list] (zipped values)");
+  if (grid.empty() && list.empty() && !sweep.multi_case)
+    throw SweepError(source +
+                     ": nothing to sweep; give a [grid] (every combination) or a [list] (zipped values), "
+                     "or several case files as cases = [...]");
   for (const Entry* e : list)
     if (e->node->as_array()->size() != list.front()->node->as_array()->size())
       throw SweepError(at(path, e->line) + ": [list] " + e->key + " has " +
@@ -253,13 +330,15 @@ Sweep readSweepFile(const fs::path& path) {
                        std::to_string(list.front()->node->as_array()->size()) +
                        "; every [list] key needs the same number of values (point k takes value k of each)");
 
-  std::size_t count = 1;
+  // Points per case file, then in all (the case files vary slowest).
+  std::size_t per_case = 1;
   for (const Entry* e : grid) {
-    count *= e->node->as_array()->size();
-    if (count > kMaxPoints) break;
+    per_case *= e->node->as_array()->size();
+    if (per_case > kMaxPoints) break;
   }
   const std::size_t list_size = list.empty() ? 1 : list.front()->node->as_array()->size();
-  if (count <= kMaxPoints) count *= list_size;
+  if (per_case <= kMaxPoints) per_case *= list_size;
+  const std::size_t count = per_case <= kMaxPoints ? per_case * sweep.case_files.size() : per_case;
   if (count > kMaxPoints)
     throw SweepError(source + ": the sweep has more than " + std::to_string(kMaxPoints) + " points; split it");
 
@@ -281,12 +360,22 @@ Sweep readSweepFile(const fs::path& path) {
     const std::string where = at(path, e.line) + ": [" + e.section + "] " + e.key;
     return SweepOverride{e.key, tomlText(value, where), writtenText(value, where), e.section, lineOf(value)};
   };
+  // Each case file's text (read once) and the name its points' folders start with.
+  std::vector<std::string> case_texts, case_names;
+  for (const fs::path& c : sweep.case_files) {
+    case_texts.push_back(readCaseText(c, path));
+    case_names.push_back(caseNameOf(case_texts.back(), c));
+  }
+
   for (std::size_t index = 0; index < count; ++index) {
     SweepPoint p;
     p.index = index;
+    const std::size_t case_index = index / per_case, inner = index % per_case;
+    p.case_file = sweep.case_files[case_index];
+    p.case_name = case_names[case_index];
     for (const Entry* e : set) p.overrides.push_back(makeOverride(*e, *e->node));
     // The grid varies slowest and its last key fastest; the list, fastest of all.
-    std::size_t rest = index / list_size;
+    std::size_t rest = inner / list_size;
     std::vector<SweepOverride> grid_values(grid.size());
     for (std::size_t g = grid.size(); g-- > 0;) {
       const toml::array& values = *grid[g]->node->as_array();
@@ -294,29 +383,23 @@ Sweep readSweepFile(const fs::path& path) {
       rest /= values.size();
     }
     p.overrides.insert(p.overrides.end(), grid_values.begin(), grid_values.end());
-    for (const Entry* e : list) p.overrides.push_back(makeOverride(*e, *e->node->as_array()->get(index % list_size)));
+    for (const Entry* e : list) p.overrides.push_back(makeOverride(*e, *e->node->as_array()->get(inner % list_size)));
 
+    // The index keeps folders unique, whatever the names and values read as.
     std::string name = std::to_string(index);
     name = std::string(width - name.size(), '0') + name;
-    std::string tail;
+    std::string tail = sweep.multi_case ? nameSlug(p.case_name) : "";
     for (std::size_t k = 0; k < swept.size(); ++k)
-      tail += (k ? "_" : "") + labels[k] + "=" + slug(p.find(swept[k]->key)->written);
+      tail += (tail.empty() ? "" : "_") + labels[k] + "=" + slug(p.find(swept[k]->key)->written);
     if (tail.size() > kMaxSlug) tail.resize(kMaxSlug);
     p.folder = name + "_" + tail;
     sweep.points.push_back(std::move(p));
   }
 
   // Every point's case, before anything runs.
-  std::string base;
-  {
-    std::ifstream in(sweep.case_file, std::ios::binary);
-    std::ostringstream s;
-    s << in.rdbuf();
-    base = s.str();
-  }
   for (SweepPoint& p : sweep.points) {
     try {
-      p.resolved = Case::fromText(base, sweep.case_file.string(), p.assignments());
+      p.resolved = Case::fromText(case_texts[p.index / per_case], p.case_file.string(), p.assignments());
     } catch (const CaseError& e) {
       throw SweepError(pointError(sweep, p, e.what()));
     }

@@ -117,6 +117,7 @@ void writeCsv(const fs::path& path, const Sweep& sweep, const std::vector<PointR
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw std::runtime_error("cannot write " + tmp.string());
     out << "index,folder";
+    if (sweep.multi_case) out << ",case";
     for (const std::string& k : sweep.swept_keys) out << ',' << csvCell(k);
     out << ",status,message";
     for (const auto& [name, unit] : columns.scalars) out << ',' << csvCell(name + " [" + unit + "]");
@@ -125,6 +126,7 @@ void writeCsv(const fs::path& path, const Sweep& sweep, const std::vector<PointR
       const SweepPoint& p = sweep.points[i];
       const PointRecord& r = records[i];
       out << p.index << ',' << csvCell(p.folder);
+      if (sweep.multi_case) out << ',' << csvCell(p.case_name);
       for (const std::string& k : sweep.swept_keys) out << ',' << csvCell(p.find(k)->written);
       out << ',' << pointStatusName(r.status) << ',' << csvCell(r.message);
       for (const auto& [name, unit] : columns.scalars) {
@@ -153,6 +155,21 @@ std::string noNul(std::string s) {
   for (char& c : s)
     if (c == '\0') c = ' ';
   return s;
+}
+
+// A 1-D array of strings as one attribute.
+void stringListAttribute(hid_t object, const std::string& name, const std::vector<std::string>& values,
+                         const std::string& where) {
+  const h5::Type type = stringType(where);
+  const hsize_t n = values.size();
+  const h5::Dataspace space = h5::simpleSpace(1, &n, nullptr, where);
+  const h5::Attribute a(H5Acreate2(object, name.c_str(), type.id(), space.id(), H5P_DEFAULT, H5P_DEFAULT),
+                        where + ": cannot create attribute '" + name + "'");
+  std::vector<std::string> texts;
+  std::vector<const char*> data;
+  for (const std::string& v : values) texts.push_back(noNul(v));
+  for (const std::string& t : texts) data.push_back(t.c_str());
+  h5::check(H5Awrite(a.id(), type.id(), data.data()), where + ": cannot write attribute '" + name + "'");
 }
 
 void stringAttribute(hid_t object, const std::string& name, const std::string& value, const std::string& where) {
@@ -239,7 +256,13 @@ void writeH5(const fs::path& path, const Sweep& sweep, const std::vector<PointRe
     }
     stringAttribute(file.id(), "sweep_name", sweep.name, where);
     stringAttribute(file.id(), "sweep_file", fs::absolute(sweep.file).lexically_normal().string(), where);
-    stringAttribute(file.id(), "case_file", sweep.case_file.string(), where);
+    if (sweep.multi_case) {
+      std::vector<std::string> files;
+      for (const fs::path& c : sweep.case_files) files.push_back(c.string());
+      stringListAttribute(file.id(), "case_files", files, where);
+    } else {
+      stringAttribute(file.id(), "case_file", sweep.case_files.at(0).string(), where);
+    }
 
     const std::size_t n = records.size();
     {
@@ -277,6 +300,15 @@ void writeH5(const fs::path& path, const Sweep& sweep, const std::vector<PointRe
         message[i] = records[i].message;
       }
       textColumn(text.id(), "folder", folder, at);
+      if (sweep.multi_case) {
+        std::vector<std::string> case_name(n), case_file(n);
+        for (std::size_t i = 0; i < n; ++i) {
+          case_name[i] = sweep.points[i].case_name;
+          case_file[i] = sweep.points[i].case_file.string();
+        }
+        textColumn(text.id(), "case", case_name, at);
+        textColumn(text.id(), "case_file", case_file, at);
+      }
       textColumn(text.id(), "status", status, at);
       textColumn(text.id(), "message", message, at);
       for (const std::string& key : sweep.swept_keys) {
@@ -331,7 +363,9 @@ SweepReport runSweep(const Sweep& sweep, const SweepOptions& o) {
   if (o.out_dir.empty()) throw std::invalid_argument("runSweep: no output folder given");
   std::ostream& log = o.log ? *o.log : std::cerr;
   fs::create_directories(o.out_dir);
-  log << "sweep " << sweep.name << ": " << sweep.points.size() << " points into " << o.out_dir.string() << '\n';
+  log << "sweep " << sweep.name << ": " << sweep.points.size() << " points";
+  if (sweep.multi_case) log << " of " << sweep.case_files.size() << " case files";
+  log << " into " << o.out_dir.string() << '\n';
   std::vector<PointRecord> records;
   for (const SweepPoint& p : sweep.points) {
     const fs::path folder = pointFolder(o.out_dir, p);

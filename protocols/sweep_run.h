@@ -7,8 +7,9 @@
 // <out>/<point folder>/    what `dem run --out <point folder>` leaves: result.h5, ...;
 //                          sweep_error.txt when the point failed in a sweep (its message)
 // <out>/summary.csv        one row per point, in point order. Columns:
-//                            index, folder, one per swept key (named by the key, the value
-//                            as written in the sweep file), status (finished, failed or
+//                            index, folder, case (only for cases = [...]: the case.name of the
+//                            point's case file, as its folder starts), one per swept key (named
+//                            by the key, the value as written in the sweep file), status (finished, failed or
 //                            missing), message (why not finished; empty otherwise), then every
 //                            summary scalar of the results, headed "name [unit]" (unit "-" for
 //                            plain numbers), the union over points in first-seen order; an
@@ -16,13 +17,16 @@
 //                            with the digits that read back to the same double (SI units).
 // <out>/summary.h5         the same table:
 //                            /           attributes format = "dem-sweep-summary", format_version = 1
-//                                        (int32), sweep_name, sweep_file, case_file (strings)
+//                                        (int32), sweep_name, sweep_file (strings), and case_file
+//                                        (string) for case = "...", or case_files (1-D strings, in the
+//                                        sweep file's order) for cases = [...]
 //                            /points/<column>       1-D float64 [points], attribute unit: index,
 //                                        status_code (0 finished, 1 failed, 2 missing), each swept key
 //                                        whose value is a number (in SI; NaN for "auto"), every
 //                                        summary scalar (NaN where a point has none)
 //                            /points_text/<column>  1-D variable-length UTF-8 strings [points]:
-//                                        folder, status, message, each swept key as written
+//                                        folder, case and case_file (absolute path; both only for
+//                                        cases = [...]), status, message, each swept key as written
 //                          Both groups keep their columns in creation order.
 // Both summary files are written under a temporary name and renamed.
 #pragma once

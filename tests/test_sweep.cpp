@@ -111,6 +111,17 @@ class SweepTest : public ::testing::Test {
     return r;
   }
 
+  // A second tiny case beside tiny.toml: another name and seed.
+  fs::path writeCase(const std::string& file, const std::string& name, int seed) {
+    std::string text = kTinyCase;
+    text.replace(text.find("name = \"tiny_sweep\""), std::string("name = \"tiny_sweep\"").size(),
+                 "name = \"" + name + "\"");
+    text.replace(text.find("seed = 5"), std::string("seed = 5").size(), "seed = " + std::to_string(seed));
+    const fs::path p = dir_ / "cases" / file;
+    std::ofstream(p) << text;
+    return p;
+  }
+
   fs::path dir_;
 };
 
@@ -134,6 +145,37 @@ std::string readText(const fs::path& p) {
   std::ostringstream s;
   s << in.rdbuf();
   return s.str();
+}
+
+// `dem sweep <sweep> --out <out> --threads 1 --list`, each line split into
+// words by a shell, as parallel or sh would run it. Empty on failure.
+std::vector<std::vector<std::string>> listedCommands(const fs::path& dir, const fs::path& sweep, const fs::path& out) {
+  const fs::path list = dir / "list.txt";
+  if (shellStatus(dem() + " sweep " + shell(sweep.string()) + " --out " + shell(out.string()) +
+                  " --threads 1 --list > " + shell(list.string())) != 0) {
+    ADD_FAILURE() << "dem sweep --list failed";
+    return {};
+  }
+  // Let a shell split each line into words, NUL-separated.
+  const fs::path words = dir / "words.bin";
+  if (shellStatus("while IFS= read -r line; do eval \"set -- $line\"; printf '%s\\0' \"$@\"; printf '\\n\\0'; done < " +
+                  shell(list.string()) + " > " + shell(words.string())) != 0) {
+    ADD_FAILURE() << "the shell could not split the --list output";
+    return {};
+  }
+  std::vector<std::vector<std::string>> commands(1);
+  const std::string bytes = readText(words);
+  for (std::size_t at = 0; at < bytes.size();) {
+    const std::size_t end = bytes.find('\0', at);
+    const std::string word = bytes.substr(at, end - at);
+    if (word == "\n")
+      commands.emplace_back();
+    else
+      commands.back().push_back(word);
+    at = end + 1;
+  }
+  commands.pop_back();
+  return commands;
 }
 
 // summary.csv as rows of cells (quoted cells as RFC 4180).
@@ -244,6 +286,25 @@ std::vector<std::string> h5Strings(hid_t file, const std::string& path) {
   return v;
 }
 
+std::vector<std::string> h5StringListAttribute(hid_t obj, const char* name) {
+  const hid_t a = H5Aopen(obj, name, H5P_DEFAULT);
+  if (a < 0) {
+    ADD_FAILURE() << "no attribute " << name;
+    return {};
+  }
+  const hid_t t = H5Aget_type(a);
+  const hid_t space = H5Aget_space(a);
+  std::vector<char*> raw(static_cast<std::size_t>(H5Sget_simple_extent_npoints(space)));
+  H5Aread(a, t, raw.data());
+  std::vector<std::string> v;
+  for (char* s : raw) v.emplace_back(s ? s : "");
+  H5Dvlen_reclaim(t, space, H5P_DEFAULT, raw.data());
+  H5Sclose(space);
+  H5Tclose(t);
+  H5Aclose(a);
+  return v;
+}
+
 // ---- expansion
 
 TEST_F(SweepTest, GridTimesListExpandsInFileOrder) {
@@ -258,7 +319,12 @@ TEST_F(SweepTest, GridTimesListExpandsInFileOrder) {
 "cyclic.max_cycles" = 3
 )"));
   EXPECT_EQ(s.name, "study");
-  EXPECT_EQ(s.case_file, fs::canonical(dir_ / "cases" / "tiny.toml"));
+  EXPECT_FALSE(s.multi_case);
+  EXPECT_EQ(s.case_files, (std::vector<fs::path>{fs::canonical(dir_ / "cases" / "tiny.toml")}));
+  for (const SweepPoint& p : s.points) {
+    EXPECT_EQ(p.case_file, s.case_files[0]);
+    EXPECT_EQ(p.case_name, "tiny_sweep");
+  }
   ASSERT_EQ(s.points.size(), 2u * 3u * 2u);
   // File order, not toml++'s sorted order.
   EXPECT_EQ(s.swept_keys, (std::vector<std::string>{"material.friction", "loading.locked_fraction",
@@ -312,7 +378,7 @@ TEST_F(SweepTest, ValuesRoundTripThroughCase) {
   EXPECT_EQ(s.points[1].folder, "001_friction=1.0_diameter=2.5mm");
   // The override text read back by Case gives the same case as the sweep built.
   for (const SweepPoint& p : s.points)
-    EXPECT_EQ(Case::fromFile(s.case_file, p.assignments()).resolvedToml(), p.resolved.resolvedToml());
+    EXPECT_EQ(Case::fromFile(p.case_file, p.assignments()).resolvedToml(), p.resolved.resolvedToml());
   EXPECT_NE(errorOf(kHead + "[grid]\n\"case.seed\" = [1.0]\n").find("case.seed must be a whole number"),
             std::string::npos);
 }
@@ -420,34 +486,13 @@ TEST_F(SweepTest, ListPrintsOneSafeCommandPerPoint) {
 "loading.locked_fraction" = "0 %"
 )x");
   const fs::path out = dir_ / "out";
-  const fs::path list = dir_ / "list.txt";
-  ASSERT_EQ(shellStatus(dem() + " sweep " + shell(sweep.string()) + " --out " + shell(out.string()) +
-                        " --threads 1 --list > " + shell(list.string())),
-            0);
-  // Let a shell split each line into words, NUL-separated.
-  const fs::path words = dir_ / "words.bin";
-  ASSERT_EQ(
-      shellStatus("while IFS= read -r line; do eval \"set -- $line\"; printf '%s\\0' \"$@\"; printf '\\n\\0'; done < " +
-                  shell(list.string()) + " > " + shell(words.string())),
-      0);
-  std::vector<std::vector<std::string>> commands(1);
-  const std::string bytes = readText(words);
-  for (std::size_t at = 0; at < bytes.size();) {
-    const std::size_t end = bytes.find('\0', at);
-    const std::string word = bytes.substr(at, end - at);
-    if (word == "\n")
-      commands.emplace_back();
-    else
-      commands.back().push_back(word);
-    at = end + 1;
-  }
-  commands.pop_back();
+  const auto commands = listedCommands(dir_, sweep, out);
   ASSERT_EQ(commands.size(), 2u);
   const Sweep s = readSweepFile(sweep);
   for (std::size_t k = 0; k < 2; ++k) {
     std::vector<std::string> expected = {fs::canonical(DEM_BINARY).string(),
                                          "run",
-                                         s.case_file.string(),
+                                         s.points[k].case_file.string(),
                                          "--out",
                                          (fs::absolute(out) / s.points[k].folder).string(),
                                          "--resume",
@@ -611,8 +656,8 @@ TEST_F(SweepTest, KilledPointResumesFromItsCheckpoint) {
   const fs::path folder = out / s.points[0].folder;
 
   // The point's own `dem run`, as --list gives it, killed once a checkpoint of the cycling is written.
-  std::vector<std::string> args = {DEM_BINARY,      "run",      s.case_file.string(), "--out",
-                                   folder.string(), "--resume", "--threads",          "1"};
+  std::vector<std::string> args = {
+      DEM_BINARY, "run", s.points[0].case_file.string(), "--out", folder.string(), "--resume", "--threads", "1"};
   for (const std::string& a : s.points[0].assignments()) args.insert(args.end(), {"--set", a});
   const pid_t child = fork();
   ASSERT_GE(child, 0);
@@ -682,6 +727,228 @@ TEST_F(SweepTest, GnuParallelOverTheListGivesTheSameSummary) {
   ASSERT_EQ(a.size(), 3u);
   EXPECT_EQ(a, b);
   for (std::size_t k = 1; k < a.size(); ++k) EXPECT_EQ(a[k][column(a[0], "status")], "finished");
+}
+
+// ---- several case files: cases = [...]
+
+const std::string kTwoCases = "[sweep]\nname = \"multi\"\ncases = [\"../cases/tiny.toml\", \"../cases/tiny_b.toml\"]\n";
+
+TEST_F(SweepTest, MultiCaseSweepCrossesEveryCaseFileWithThePoints) {
+  writeCase("tiny_b.toml", "tiny_b", 6);
+  const Sweep s = readSweepFile(writeSweep(kTwoCases + R"(
+[grid]
+"material.friction" = [0.3, 0.5]
+[set]
+"cyclic.max_cycles" = 2
+)"));
+  const fs::path a = fs::canonical(dir_ / "cases" / "tiny.toml"), b = fs::canonical(dir_ / "cases" / "tiny_b.toml");
+  EXPECT_TRUE(s.multi_case);
+  EXPECT_EQ(s.name, "multi");
+  EXPECT_EQ(s.case_files, (std::vector<fs::path>{a, b}));
+  EXPECT_EQ(s.swept_keys, (std::vector<std::string>{"material.friction"}));
+  ASSERT_EQ(s.points.size(), 4u);
+  // The case files vary slowest, in the order given; each folder starts with its case's name.
+  const std::vector<std::string> folders = {"000_tiny_sweep_friction=0.3", "001_tiny_sweep_friction=0.5",
+                                            "002_tiny_b_friction=0.3", "003_tiny_b_friction=0.5"};
+  for (std::size_t k = 0; k < 4; ++k) {
+    const SweepPoint& p = s.points[k];
+    EXPECT_EQ(p.index, k);
+    EXPECT_EQ(p.folder, folders[k]);
+    EXPECT_EQ(p.case_file, k < 2 ? a : b);
+    EXPECT_EQ(p.case_name, k < 2 ? "tiny_sweep" : "tiny_b");
+    EXPECT_EQ(p.resolved.name(), p.case_name);
+    EXPECT_EQ(p.resolved.integer("case.seed"), k < 2 ? 5 : 6);
+    EXPECT_EQ(p.resolved.integer("cyclic.max_cycles"), 2);  // [set] applies to every case file
+    EXPECT_DOUBLE_EQ(p.resolved.number("material.friction"), k % 2 ? 0.5 : 0.3);
+    EXPECT_EQ(p.assignments(), (std::vector<std::string>{"cyclic.max_cycles=2",
+                                                         std::string("material.friction=") + (k % 2 ? "0.5" : "0.3")}));
+    EXPECT_EQ(Case::fromFile(p.case_file, p.assignments()).resolvedToml(), p.resolved.resolvedToml());
+  }
+  const Sweep again = readSweepFile(s.file);
+  for (std::size_t k = 0; k < s.points.size(); ++k) EXPECT_EQ(again.points[k].folder, s.points[k].folder);
+
+  // No [grid] and no [list]: one point per case file.
+  const Sweep plain = readSweepFile(writeSweep(kTwoCases));
+  ASSERT_EQ(plain.points.size(), 2u);
+  EXPECT_TRUE(plain.swept_keys.empty());
+  EXPECT_EQ(plain.points[0].folder, "000_tiny_sweep");
+  EXPECT_EQ(plain.points[1].folder, "001_tiny_b");
+  EXPECT_TRUE(plain.points[1].assignments().empty());
+  EXPECT_EQ(plain.points[1].resolved.resolvedToml(), Case::fromFile(b).resolvedToml());
+
+  // A list of one is still the cases form; a grid and a list cross it as in the single-case form.
+  const Sweep one =
+      readSweepFile(writeSweep("[sweep]\ncases = [\"../cases/tiny_b.toml\"]\n[grid]\n"
+                               "\"material.friction\" = [0.3, 0.5]\n[list]\n\"case.seed\" = [1, 2]\n"));
+  ASSERT_EQ(one.points.size(), 4u);
+  EXPECT_TRUE(one.multi_case);
+  EXPECT_EQ(one.points[1].folder, "001_tiny_b_friction=0.3_seed=2");
+  EXPECT_EQ(one.points[3].folder, "003_tiny_b_friction=0.5_seed=2");
+
+  // Names that are not folder-safe, and the same name in two files: the index keeps folders apart;
+  // the name is the file's own, not an override's.
+  writeCase("odd.toml", "odd name/x", 1);
+  writeCase("twin.toml", "tiny_sweep", 7);
+  const Sweep odd = readSweepFile(
+      writeSweep("[sweep]\ncases = [\"../cases/odd.toml\", \"../cases/twin.toml\", \"../cases/tiny.toml\"]\n"
+                 "[set]\n\"case.name\" = \"renamed\"\n"));
+  ASSERT_EQ(odd.points.size(), 3u);
+  EXPECT_EQ(odd.points[0].folder, "000_odd-name-x");
+  EXPECT_EQ(odd.points[0].case_name, "odd name/x");
+  EXPECT_EQ(odd.points[0].resolved.name(), "renamed");
+  EXPECT_EQ(odd.points[1].folder, "001_tiny_sweep");
+  EXPECT_EQ(odd.points[2].folder, "002_tiny_sweep");
+
+  // A point refused in the second case file names that file and that point.
+  std::string broken = kTinyCase;
+  broken.replace(broken.find("porosity = 0.45"), std::string("porosity = 0.45").size(), "porosity = 1.5");
+  std::ofstream(dir_ / "cases" / "broken.toml") << broken;
+  const std::string message =
+      errorOf("[sweep]\ncases = [\"../cases/tiny.toml\", \"../cases/broken.toml\"]\n[grid]\n\"case.seed\" = [1]\n");
+  EXPECT_NE(message.find("point 2 of 2 (001_tiny_sweep_seed=1)"), std::string::npos) << message;
+  EXPECT_NE(message.find("broken.toml"), std::string::npos) << message;
+  EXPECT_NE(message.find("specimen.porosity"), std::string::npos) << message;
+}
+
+TEST_F(SweepTest, MultiCaseBadFormsHaveClearMessages) {
+  struct Bad {
+    std::string body;
+    std::vector<std::string> says;
+  };
+  const std::vector<Bad> cases = {
+      {"[sweep]\ncase = \"../cases/tiny.toml\"\ncases = [\"../cases/tiny.toml\"]\n",
+       {"bad.toml:3", "both case (line 2) and cases", "not both"}},
+      {"[sweep]\nname = \"n\"\n", {"bad.toml:1", "needs case =", "or cases = ["}},
+      {"[sweep]\ncases = []\n", {"bad.toml:2", "sweep.cases is an empty list", "at least one case file"}},
+      {"[sweep]\ncases = \"../cases/tiny.toml\"\n",
+       {"bad.toml:2", "sweep.cases must be an array of case files", "case = \"...\""}},
+      {"[sweep]\ncases = [\"../cases/tiny.toml\", 3]\n",
+       {"bad.toml:2", "sweep.cases[1] must be a quoted, non-empty case file path"}},
+      {"[sweep]\ncases = [\"\"]\n", {"bad.toml:2", "sweep.cases[0] must be a quoted, non-empty case file path"}},
+      {"[sweep]\ncases = [\n  \"../cases/tiny.toml\",\n  \"../cases/nope.toml\",\n]\n",
+       {"bad.toml:4", "sweep.cases[1] = \"../cases/nope.toml\": no case file at", "cases/nope.toml",
+        "read from the sweep file's folder"}},
+      {"[sweep]\ncases = [\"../cases/tiny.toml\",\n  \"../sweeps/../cases/./tiny.toml\"]\n",
+       {"bad.toml:3", "sweep.cases[1] = \"../sweeps/../cases/./tiny.toml\"", "already given as sweep.cases[0] (line 2)",
+        "name each case file once"}},
+      {"[sweep]\ncase = [\"../cases/tiny.toml\"]\n",
+       {"bad.toml:2", "sweep.case must be a quoted, non-empty text", "cases = [...]"}},
+      {"[sweep]\ncases = [\"../cases/tiny.toml\"]\ncasse = \"x\"\n",
+       {"bad.toml:3", "unknown key 'sweep.casse'", "name and case (or cases)"}},
+      // The single-case form still needs something to sweep.
+      {kHead, {"nothing to sweep", "cases = [...]"}},
+  };
+  for (const Bad& b : cases) {
+    const std::string message = errorOf(b.body);
+    ASSERT_FALSE(message.empty()) << "accepted:\n" << b.body;
+    for (const std::string& part : b.says) EXPECT_NE(message.find(part), std::string::npos) << message;
+  }
+}
+
+TEST_F(SweepTest, ListNamesEachPointsOwnCaseFile) {
+  writeCase("tiny_b.toml", "tiny_b", 6);
+  const fs::path sweep = writeSweep(kTwoCases + "[grid]\n\"material.friction\" = [0.3, 0.5]\n");
+  const fs::path out = dir_ / "out";
+  const auto commands = listedCommands(dir_, sweep, out);
+  const Sweep s = readSweepFile(sweep);
+  ASSERT_EQ(commands.size(), 4u);
+  for (std::size_t k = 0; k < 4; ++k) {
+    std::vector<std::string> expected = {fs::canonical(DEM_BINARY).string(),
+                                         "run",
+                                         (dir_ / "cases" / (k < 2 ? "tiny.toml" : "tiny_b.toml")).string(),
+                                         "--out",
+                                         (fs::absolute(out) / s.points[k].folder).string(),
+                                         "--resume",
+                                         "--threads",
+                                         "1"};
+    for (const std::string& a : s.points[k].assignments()) expected.insert(expected.end(), {"--set", a});
+    EXPECT_EQ(commands[k], expected);
+  }
+  EXPECT_EQ(commands[2][4], (fs::absolute(out) / "002_tiny_b_friction=0.3").string());
+}
+
+TEST_F(SweepTest, TwoCaseSweepRunsAndSummarisesBoth) {
+  writeCase("tiny_b.toml", "tiny_b", 6);
+  const fs::path file = writeSweep(kTwoCases);
+  const Sweep s = readSweepFile(file);
+  const fs::path out = dir_ / "out";
+  std::string log;
+  const SweepReport r = run(s, out, &log);
+  EXPECT_EQ(r.finished, 2u);
+  EXPECT_EQ(r.failed + r.missing, 0u);
+  EXPECT_NE(log.find("sweep multi: 2 points of 2 case files into"), std::string::npos) << log;
+  EXPECT_NE(log.find("point 1/2 (000_tiny_sweep): running"), std::string::npos) << log;
+  EXPECT_NE(log.find("point 2/2 (001_tiny_b): finished in"), std::string::npos) << log;
+  // Each point ran its own case file.
+  for (const SweepPoint& p : s.points) {
+    const ResultFile result = readResultFile(resultPath(out / p.folder));
+    EXPECT_EQ(result.meta.case_text, Case::fromFile(p.case_file).resolvedToml()) << p.folder;
+  }
+
+  const auto rows = readCsv(out / "summary.csv");
+  ASSERT_EQ(rows.size(), 3u);
+  const auto& h = rows[0];
+  ASSERT_GE(h.size(), 6u);
+  EXPECT_EQ(std::vector<std::string>(h.begin(), h.begin() + 5),
+            (std::vector<std::string>{"index", "folder", "case", "status", "message"}));
+  EXPECT_EQ(rows[1][column(h, "folder")], "000_tiny_sweep");
+  EXPECT_EQ(rows[1][column(h, "case")], "tiny_sweep");
+  EXPECT_EQ(rows[2][column(h, "folder")], "001_tiny_b");
+  EXPECT_EQ(rows[2][column(h, "case")], "tiny_b");
+  const std::size_t porosity = column(h, "porosity [-]");
+  for (std::size_t k = 1; k <= 2; ++k) {
+    EXPECT_EQ(rows[k][column(h, "status")], "finished");
+    EXPECT_EQ(rows[k].size(), h.size());
+    EXPECT_FALSE(rows[k][porosity].empty());
+  }
+
+  const hid_t f = H5Fopen((out / "summary.h5").c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+  ASSERT_GE(f, 0);
+  EXPECT_EQ(h5StringAttribute(f, "sweep_name"), "multi");
+  EXPECT_EQ(H5Aexists(f, "case_file"), 0);
+  EXPECT_EQ(h5StringListAttribute(f, "case_files"),
+            (std::vector<std::string>{s.case_files[0].string(), s.case_files[1].string()}));
+  EXPECT_EQ(h5Numbers(f, "/points/index"), (std::vector<double>{0, 1}));
+  EXPECT_EQ(h5Numbers(f, "/points/status_code"), (std::vector<double>{0, 0}));
+  EXPECT_EQ(h5Strings(f, "/points_text/folder"), (std::vector<std::string>{"000_tiny_sweep", "001_tiny_b"}));
+  EXPECT_EQ(h5Strings(f, "/points_text/case"), (std::vector<std::string>{"tiny_sweep", "tiny_b"}));
+  EXPECT_EQ(h5Strings(f, "/points_text/case_file"),
+            (std::vector<std::string>{s.case_files[0].string(), s.case_files[1].string()}));
+  const auto h5_porosity = h5Numbers(f, "/points/porosity");
+  ASSERT_EQ(h5_porosity.size(), 2u);
+  EXPECT_EQ(h5_porosity[1], std::stod(rows[2][porosity]));
+  H5Fclose(f);
+
+  // --summary-only finds both from the folders alone, the same table.
+  const auto before = comparableCsv(out / "summary.csv");
+  ASSERT_EQ(shellStatus(dem() + " sweep " + shell(file.string()) + " --out " + shell(out.string()) +
+                        " --summary-only > /dev/null 2>&1"),
+            0);
+  EXPECT_EQ(comparableCsv(out / "summary.csv"), before);
+}
+
+// The study's own sweep (scripts/make-paper-cases): all 16 case files, one point each, in the script's order.
+TEST_F(SweepTest, PaperSweepHasEveryCaseOnce) {
+  const fs::path file = fs::path(__FILE__).parent_path().parent_path() / "cases" / "paper" / "sweep.toml";
+  if (!fs::exists(file)) GTEST_SKIP() << "no " << file;
+  const Sweep s = readSweepFile(file);
+  EXPECT_EQ(s.name, "paper");
+  EXPECT_TRUE(s.multi_case);
+  EXPECT_TRUE(s.swept_keys.empty());
+  const std::vector<std::string> names = {"triaxial_300kpa", "triaxial_600kpa", "triaxial_1200kpa", "sdss_25kpa",
+                                          "sdss_50kpa",      "sdss_75kpa",      "sdss_100kpa",      "cdss_loose_003",
+                                          "cdss_loose_010",  "cdss_loose_030",  "cdss_medium_003",  "cdss_medium_010",
+                                          "cdss_medium_030", "cdss_dense_003",  "cdss_dense_010",   "cdss_dense_030"};
+  ASSERT_EQ(s.points.size(), names.size());
+  for (std::size_t k = 0; k < names.size(); ++k) {
+    const SweepPoint& p = s.points[k];
+    EXPECT_EQ(p.case_file.filename(), names[k] + ".toml");
+    EXPECT_EQ(p.case_name, names[k]);
+    EXPECT_EQ(p.resolved.name(), names[k]);
+    EXPECT_TRUE(p.assignments().empty());
+    std::string index = std::to_string(k);
+    EXPECT_EQ(p.folder, std::string(3 - index.size(), '0') + index + "_" + names[k]);
+  }
 }
 
 }  // namespace
