@@ -306,6 +306,8 @@ void Runner::consolidationFinished() {
 
 void Runner::beginShear() {
   system_.setLaw(linearSpringLaw(caseLaw(case_, case_.number("material.friction"))));
+  // The first sample measures contacts: the lists must describe the present state.
+  system_.computeForces();
   test_->beginShear();
   state_.inertial_number = 0.0;
 }

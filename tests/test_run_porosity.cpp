@@ -1,0 +1,86 @@
+// Porosity control of `dem run` on a quick NGI specimen (about 1700 spheres):
+// grown and consolidated dense, then loosened by deleting random spheres and
+// reconsolidated until the porosity at the consolidation stress is the
+// target within 0.002 (the study's way for its loose specimen).
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "results_file.h"
+
+namespace fs = std::filesystem;
+using namespace dem;
+
+namespace {
+
+const char* const kQuickCase = R"(
+[case]
+name = "porosity_control"
+test = "cyclic_simple_shear"
+seed = 5
+
+[material]
+radius_min = "0.1 mm"
+radius_max = "0.15 mm"
+friction = 0.5
+
+[apparatus]
+diameter = "4 mm"
+height = "2 mm"
+rings = 5
+
+[specimen]
+porosity = 0.44
+generation_porosity = 0.42
+porosity_control = "deletion"
+porosity_rounds = 8
+growth_friction = 0
+consolidation_friction = 0.05
+growth_stages = 10
+max_settle_steps = 2000
+
+[numerics]
+max_inertial_number = 3e-3
+
+[consolidation]
+stress = "100 kPa"
+unbalanced_ratio = 0.02
+creep = 1e-4
+
+[cyclic]
+strain_amplitude = "0.1 %"
+max_cycles = 1
+)";
+
+double summaryValue(const ResultFile& r, const std::string& name) {
+  for (const Scalar& s : r.summary)
+    if (s.name == name) return s.value;
+  ADD_FAILURE() << "no summary value " << name;
+  return 0.0;
+}
+
+}  // namespace
+
+TEST(RunPorosity, DeletionMeetsTheTargetAtTheConsolidationStress) {
+  const fs::path dir = fs::path(DEM_TEST_OUTPUT_DIR) / "run_porosity";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  std::ofstream(dir / "case.toml") << kQuickCase;
+  const std::string cmd = std::string("OMP_WAIT_POLICY=PASSIVE '") + DEM_BINARY + "' run '" +
+                          (dir / "case.toml").string() + "' --out '" + (dir / "out").string() + "' 2>'" +
+                          (dir / "log.txt").string() + "' >/dev/null";
+  const int status = std::system(cmd.c_str());
+  std::stringstream log;
+  log << std::ifstream(dir / "log.txt").rdbuf();
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << log.str();
+  const ResultFile r = readResultFile(dir / "out" / "result.h5");
+  EXPECT_NEAR(summaryValue(r, "porosity"), 0.44, 0.002) << log.str();
+  EXPECT_GT(summaryValue(r, "particles_deleted"), 0.0) << "the dense specimen needs loosening";
+  EXPECT_LT(summaryValue(r, "porosity_generated"), 0.44 - 0.01);
+  // The preparation table records each consolidation: the first, one per deletion, the settling one.
+  for (const Table& t : r.tables)
+    if (t.name == "preparation") EXPECT_GE(t.columns.front().values.size(), 3u);
+}
