@@ -156,6 +156,7 @@ class Runner {
   void loadCheckpoint();
   void snapshot(const std::string& phase);
   void checkHealth();
+  void ensureStableStep();
   fs::path finish();
   std::uint64_t particles() const { return system_.particles().size(); }
 
@@ -202,6 +203,19 @@ void Runner::checkHealth() {
            "material.contact_modulus";
   msg << ". Diagnostic snapshot: " << diag.string();
   throw RunError(msg.str());
+}
+
+// Contacts form as a loose specimen consolidates, and each one stiffens its
+// particles: raise the mass scaling (never lower it) so the fixed step stays
+// the case's share of the critical one.
+void Runner::ensureStableStep() {
+  const double safety = case_.number("numerics.time_step_safety");
+  const double dt = system_.timeStep(), critical = system_.criticalTimeStep();
+  if (dt <= safety * critical * (1.0 + 1e-12)) return;
+  const double ratio = dt / (safety * critical);
+  system_.setMassScale(system_.massScale() * ratio * ratio);
+  state_.mass_scale = system_.massScale();
+  state_.critical_step = system_.criticalTimeStep();
 }
 
 void Runner::generate() {
@@ -308,8 +322,17 @@ void Runner::beginShear() {
   system_.setLaw(linearSpringLaw(caseLaw(case_, case_.number("material.friction"))));
   // The first sample measures contacts: the lists must describe the present state.
   system_.computeForces();
+  ensureStableStep();
+  state_.inertial_number = test_->shearInertialNumber();
+  if (state_.inertial_number > test_->maxInertialNumber()) {
+    std::ostringstream m;
+    m << "the shear is not quasi-static: with the mass scaling the consolidated specimen needs for the step to "
+         "stay stable ("
+      << system_.massScale() << "), its inertial number is " << state_.inertial_number << ", above the bound "
+      << test_->maxInertialNumber() << "; lower numerics.time_step or the loading rate";
+    throw RunError(m.str());
+  }
   test_->beginShear();
-  state_.inertial_number = 0.0;
 }
 
 void Runner::runLongPhase(bool shear) {
@@ -330,6 +353,7 @@ void Runner::runLongPhase(bool shear) {
     state_.steps[stage] += system_.stepCount() - step0;
     state_.wall_s[stage] += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     checkHealth();
+    if (!shear) ensureStableStep();
     if (shear && snapshot_every > 0 && state_.steps[kShear] % snapshot_every == 0 && !done) snapshot("shear");
     if (shear)
       progress_.update(state_.steps[kShear], test_->shearProgress(), test_->keyQuantity());
@@ -454,6 +478,7 @@ fs::path Runner::finish() {
   add("time_step", state_.time_step, "s");
   add("mass_scale", state_.mass_scale, "-");
   add("critical_step", state_.critical_step, "s");
+  add("inertial_number", state_.inertial_number, "-");
   for (const LabTest::Metric& m : test_->metrics()) add(m.name, m.value, m.unit);
   const char* names[] = {"generation", "consolidation", "shear"};
   double wall = 0.0, particle_steps = 0.0;

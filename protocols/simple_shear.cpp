@@ -38,6 +38,12 @@ double SimpleShearTest::inertialNumber(double peak_strain_rate) const {
   return dem::inertialNumber(system_, peak_strain_rate, params_.vertical_stress);
 }
 
+double SimpleShearTest::shearInertialNumber() const {
+  return inertialNumber(mode_ == SimpleShearMode::Static
+                            ? params_.shear_strain_rate
+                            : params_.cyclic_strain_amplitude * 2.0 * kPi * params_.frequency);
+}
+
 double SimpleShearTest::verticalStress() const {
   const auto& w = system_.walls();
   return 0.5 * (w[stack_.top].normal_force + w[stack_.bottom].normal_force) / (kPi * stack_.radius * stack_.radius);

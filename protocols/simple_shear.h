@@ -100,6 +100,8 @@ class SimpleShearTest : public LabTest {
   KeyQuantity keyQuantity() const override;
   Region specimenRegion() const override { return stack_.specimenRegion(system_); }
   double consolidationStress() const override { return params_.vertical_stress; }
+  double shearInertialNumber() const override;
+  double maxInertialNumber() const override { return params_.max_inertial_number; }
   double controlledStress() const override { return verticalStress(); }
   std::vector<SampleColumn> shearTable() const override;
   std::vector<Metric> metrics() const override;

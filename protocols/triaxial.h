@@ -71,6 +71,8 @@ class TriaxialTest : public LabTest {
   KeyQuantity keyQuantity() const override;
   Region specimenRegion() const override { return cell_.specimenRegion(system_); }
   double consolidationStress() const override { return params_.confining_stress; }
+  double shearInertialNumber() const override { return inertialNumber(); }
+  double maxInertialNumber() const override { return params_.max_inertial_number; }
   double controlledStress() const override { return axialStress(); }
   std::vector<SampleColumn> shearTable() const override;
   std::vector<Metric> metrics() const override;
