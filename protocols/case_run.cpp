@@ -442,13 +442,8 @@ fs::path Runner::finish() {
   meta.case_text = case_.resolvedToml();
 
   std::vector<Table> tables;
-  auto toTable = [](const std::string& name, const std::vector<SampleColumn>& cols) {
-    Table t{name, {}};
-    for (const SampleColumn& c : cols) t.columns.push_back({c.name, c.unit, c.values});
-    return t;
-  };
-  tables.push_back(toTable(case_.test() == kCyclicSimpleShear ? "cyclic" : "shear", test_->shearTable()));
-  if (const auto cycles = test_->cycleTable(); !cycles.empty()) tables.push_back(toTable("cycles", cycles));
+  tables.push_back({case_.test() == kCyclicSimpleShear ? "cyclic" : "shear", test_->shearTable()});
+  if (auto cycles = test_->cycleTable(); !cycles.empty()) tables.push_back({"cycles", std::move(cycles)});
   Table prep{"preparation",
              {{"round", "-", {}},
               {"after_deletion", "-", {}},

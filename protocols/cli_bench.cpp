@@ -10,6 +10,7 @@
 #include <string>
 
 #include "bench_run.h"
+#include "cli_options.h"
 
 namespace dem {
 namespace {
@@ -54,15 +55,7 @@ void addBenchCommand(CLI::App& app) {
   cmd->add_option("--packing", opts->packing, "packing file: `x y z r` in m, `# box:` header")->required();
   cmd->add_option("--steps", opts->steps, "timed steps")->capture_default_str();
   cmd->add_option("--threads", opts->threads, "OpenMP threads (default: OpenMP's default)")
-      ->check(CLI::Validator(
-          [](std::string& value) -> std::string {
-            try {
-              if (std::stoi(value) >= 1) return {};
-            } catch (const std::exception&) {
-            }
-            return "--threads must be a whole number >= 1, got '" + value + "'";
-          },
-          "INT>=1"));
+      ->check(threadCountValidator());
   cmd->add_option("--json", opts->json, "also write the numbers to this JSON file");
   cmd->callback([opts] { runBenchCommand(*opts); });
 }

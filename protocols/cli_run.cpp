@@ -6,6 +6,7 @@
 
 #include "case_run.h"
 #include "case_setup.h"
+#include "cli_options.h"
 #include "progress.h"
 
 namespace dem {
@@ -20,21 +21,6 @@ struct RunArgs {
   bool force = false;
   std::vector<std::string> set;
 };
-
-CLI::Validator threadCount() {
-  return CLI::Validator(
-      [](std::string& value) -> std::string {
-        try {
-          std::size_t used = 0;
-          const int n = std::stoi(value, &used);
-          if (used == value.size() && n >= 1) return "";
-        } catch (const std::exception&) {
-        }
-        // CLI11 puts the option's name in front.
-        return "must be a whole number >= 1, got '" + value + "'";
-      },
-      "INT >= 1");
-}
 
 void printEstimate(const Case& c) {
   const CaseEstimate e = estimateCase(c);
@@ -79,7 +65,8 @@ void addRunCommands(CLI::App& app) {
   CLI::App* run = app.add_subcommand("run", "run one case to its results file (DIR/result.h5)");
   run->add_option("case", args->case_file, "case file (TOML; see cases/README.md)")->required();
   run->add_option("--out", args->out, "output folder (default: out/<case name>)");
-  run->add_option("--threads", args->threads, "OpenMP threads (default: OpenMP's default)")->check(threadCount());
+  run->add_option("--threads", args->threads, "OpenMP threads (default: OpenMP's default)")
+      ->check(threadCountValidator());
   run->add_flag("--resume", args->resume, "continue from the folder's last checkpoint (or report it finished)");
   run->add_flag("--force", args->force, "discard what the folder holds and start over");
   run->add_option("--set", args->set, "override a key: --set material.friction=0.5 (repeatable)");

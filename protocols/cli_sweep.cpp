@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "cli_options.h"
 #include "progress.h"
 #include "sweep_run.h"
 
@@ -46,20 +47,6 @@ run them (again: finished points are skipped, killed ones resume), and then
   dem sweep s.toml --summary-only
 writes the summary from the folders. Give --list and --summary-only the same --out.)";
 
-CLI::Validator threadCount() {
-  return CLI::Validator(
-      [](std::string& value) -> std::string {
-        try {
-          std::size_t used = 0;
-          const int n = std::stoi(value, &used);
-          if (used == value.size() && n >= 1) return "";
-        } catch (const std::exception&) {
-        }
-        return "--threads must be a whole number >= 1, got '" + value + "'";
-      },
-      "INT >= 1");
-}
-
 // One word for a POSIX shell, whatever it holds.
 std::string shellQuote(const std::string& word) {
   std::string out = "'";
@@ -90,7 +77,7 @@ void addSweepCommand(CLI::App& app) {
   cmd->add_option("sweep", args->sweep_file, "sweep file (TOML)")->required();
   cmd->add_option("--out", args->out, "output folder (default: out/<sweep name>)");
   cmd->add_option("--threads", args->threads, "OpenMP threads per point (default: OpenMP's default)")
-      ->check(threadCount());
+      ->check(threadCountValidator());
   CLI::Option* list =
       cmd->add_flag("--list", args->list, "print one `dem run` shell command per point instead of running");
   cmd->add_flag("--summary-only", args->summary_only, "only write the summary from the point folders")->excludes(list);

@@ -9,19 +9,13 @@
 #include <vector>
 
 #include "region.h"
+#include "results_file.h"
 #include "system.h"
 
 namespace dem {
 
 class StateWriter;
 class StateReader;
-
-// A table of samples for the results file: named columns with units.
-struct SampleColumn {
-  std::string name;
-  std::string unit;  // "-" when dimensionless
-  std::vector<double> values;
-};
 
 // The phase's headline number for a progress line ("ue 0.41", "strain 3.2 %").
 struct KeyQuantity {
@@ -58,7 +52,7 @@ class LabTest {
   virtual double controlledStress() const = 0;
 
   // The shear phase's samples as columns, and its final metrics.
-  virtual std::vector<SampleColumn> shearTable() const = 0;
+  virtual std::vector<Column> shearTable() const = 0;
   struct Metric {
     std::string name;
     double value;
@@ -66,7 +60,7 @@ class LabTest {
   };
   virtual std::vector<Metric> metrics() const = 0;
   // Per-cycle table (cyclic tests only).
-  virtual std::vector<SampleColumn> cycleTable() const { return {}; }
+  virtual std::vector<Column> cycleTable() const { return {}; }
 
   // Everything the driver remembers between steps, for checkpoints.
   virtual void saveState(StateWriter& out) const = 0;

@@ -252,8 +252,8 @@ KeyQuantity SimpleShearTest::keyQuantity() const {
 
 // --- Results.
 
-std::vector<SampleColumn> SimpleShearTest::shearTable() const {
-  std::vector<SampleColumn> t{{"time", "s", {}},
+std::vector<Column> SimpleShearTest::shearTable() const {
+  std::vector<Column> t{{"time", "s", {}},
                               {"shear_strain", "-", {}},
                               {"shear_stress", "Pa", {}},
                               {"vertical_stress", "Pa", {}},
@@ -271,9 +271,9 @@ std::vector<SampleColumn> SimpleShearTest::shearTable() const {
   return t;
 }
 
-std::vector<SampleColumn> SimpleShearTest::cycleTable() const {
+std::vector<Column> SimpleShearTest::cycleTable() const {
   if (mode_ != SimpleShearMode::Cyclic) return {};
-  std::vector<SampleColumn> t{{"cycle", "-", {}}, {"peak_pore_pressure_ratio", "-", {}}};
+  std::vector<Column> t{{"cycle", "-", {}}, {"peak_pore_pressure_ratio", "-", {}}};
   for (std::size_t k = 0; k < peak_ue_per_cycle_.size(); ++k) {
     t[0].values.push_back(static_cast<double>(k + 1));
     t[1].values.push_back(peak_ue_per_cycle_[k]);

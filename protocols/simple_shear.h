@@ -103,9 +103,9 @@ class SimpleShearTest : public LabTest {
   double shearInertialNumber() const override;
   double maxInertialNumber() const override { return params_.max_inertial_number; }
   double controlledStress() const override { return verticalStress(); }
-  std::vector<SampleColumn> shearTable() const override;
+  std::vector<Column> shearTable() const override;
   std::vector<Metric> metrics() const override;
-  std::vector<SampleColumn> cycleTable() const override;
+  std::vector<Column> cycleTable() const override;
   void saveState(StateWriter& out) const override;
   void loadState(StateReader& in) override;
 

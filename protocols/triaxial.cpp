@@ -177,8 +177,8 @@ KeyQuantity TriaxialTest::keyQuantity() const {
 
 // --- Results.
 
-std::vector<SampleColumn> TriaxialTest::shearTable() const {
-  std::vector<SampleColumn> t{{"time", "s", {}},
+std::vector<Column> TriaxialTest::shearTable() const {
+  std::vector<Column> t{{"time", "s", {}},
                               {"axial_strain", "-", {}},
                               {"volumetric_strain", "-", {}},
                               {"sigma_axial", "Pa", {}},

@@ -74,7 +74,7 @@ class TriaxialTest : public LabTest {
   double shearInertialNumber() const override { return inertialNumber(); }
   double maxInertialNumber() const override { return params_.max_inertial_number; }
   double controlledStress() const override { return axialStress(); }
-  std::vector<SampleColumn> shearTable() const override;
+  std::vector<Column> shearTable() const override;
   std::vector<Metric> metrics() const override;
   void saveState(StateWriter& out) const override;
   void loadState(StateReader& in) override;
