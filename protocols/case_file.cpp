@@ -149,7 +149,108 @@ void readValue(const KeySpec& k, const toml::node& node, const std::string& orig
   }
 }
 
+// toml++ 3.3 reaches __builtin_unreachable when it tests some non-ASCII
+// characters for whitespace (marzer/tomlplusplus#190, #295): outside strings
+// and comments, where TOML allows ASCII only, and after a backslash (and
+// whitespace) in a multi-line string. Such bytes are refused here first. A
+// quote opens a string only where a key or value starts: inside a bare value
+// ("1'µ") toml++ scans on to the next separator.
+void refuseNonAsciiOutsideStrings(std::string_view text, std::string_view source) {
+  enum class In { Code, Comment, Basic, Literal, MultiBasic, MultiLiteral } in = In::Code;
+  bool value_next = false;  // a value, not a key, starts at the next token
+  bool bare_value = false;  // inside a bare value (number, date, boolean)
+  std::string open;         // brackets: '[' array, '{' inline table, 'h' table header
+  auto nonAscii = [](char c) { return static_cast<unsigned char>(c) >= 0x80; };
+  auto at = [&](std::size_t i, std::string_view s) { return text.substr(i, s.size()) == s; };
+  // A closing ''' or """ may follow up to two quotes that belong to the string.
+  auto closeRun = [&](std::size_t i, char q) {
+    std::size_t n = 3;
+    while (n < 5 && i + n < text.size() && text[i + n] == q) ++n;
+    return i + n - 1;
+  };
+  int line = 1;
+  auto fail = [&](std::string_view what) {
+    throw CaseError(std::string(source) + ':' + std::to_string(line) + ": not valid TOML: " + std::string(what));
+  };
+  const std::size_t start = at(0, "\xEF\xBB\xBF") ? 3 : 0;  // a UTF-8 byte order mark
+  for (std::size_t i = start; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\n') {
+      ++line;
+      // A comment ends here, and so does an unterminated one-line string (toml++ reports it).
+      if (in == In::Comment || in == In::Basic || in == In::Literal) in = In::Code;
+      if (in == In::Code) {
+        bare_value = false;
+        if (open.empty()) value_next = false;
+      }
+      continue;
+    }
+    switch (in) {
+      case In::Code:
+        if (nonAscii(c)) fail("a non-ASCII character outside quotes; text, and units such as \"0.1 µm\", go in quotes");
+        if (c == ' ' || c == '\t' || c == '\r') {
+          bare_value = false;
+        } else if (c == '#') {
+          in = In::Comment, bare_value = false;
+        } else if (c == ']' || c == '}' || c == ',') {
+          bare_value = false;
+          if (c != ',' && !open.empty()) open.pop_back();
+          if (c == ']' && at(i + 1, "]") && open.empty()) ++i;  // [[header]]
+          value_next = !open.empty() && open.back() == '[';
+        } else if (bare_value) {
+          // Part of the bare value, quotes and '=' included.
+        } else if (c == '[' && !value_next && open.empty()) {
+          open += 'h';
+          if (at(i + 1, "[")) ++i;
+        } else if (c == '[' || c == '{') {
+          open += c;
+          value_next = c == '[';
+        } else if (c == '=') {
+          value_next = true;
+        } else if (at(i, R"(""")")) {
+          in = In::MultiBasic, i += 2;
+        } else if (at(i, "'''")) {
+          in = In::MultiLiteral, i += 2;
+        } else if (c == '"') {
+          in = In::Basic;
+        } else if (c == '\'') {
+          in = In::Literal;
+        } else if (value_next) {
+          bare_value = true;
+        }
+        break;
+      case In::Comment:
+        break;
+      case In::Basic:
+        if (c == '\\' && i + 1 < text.size() && text[i + 1] != '\n') {
+          ++i;
+        } else if (c == '"') {
+          in = In::Code;
+        }
+        break;
+      case In::Literal:
+        if (c == '\'') in = In::Code;
+        break;
+      case In::MultiBasic:
+        if (c == '\\') {
+          std::size_t j = i + 1;
+          while (j < text.size() && (text[j] == ' ' || text[j] == '\t' || text[j] == '\r' || text[j] == '\n')) ++j;
+          if (j < text.size() && nonAscii(text[j]))
+            fail("a backslash (and whitespace) before a non-ASCII character in a multi-line string is not supported");
+          if (i + 1 < text.size() && text[i + 1] != '\n') ++i;
+        } else if (at(i, R"(""")")) {
+          in = In::Code, i = closeRun(i, '"');
+        }
+        break;
+      case In::MultiLiteral:
+        if (at(i, "'''")) in = In::Code, i = closeRun(i, '\'');
+        break;
+    }
+  }
+}
+
 toml::table parseToml(std::string_view text, std::string_view source) {
+  refuseNonAsciiOutsideStrings(text, source);
   try {
     return toml::parse(text, source);
   } catch (const toml::parse_error& e) {
@@ -208,9 +309,17 @@ void applyOverride(const std::string& assignment, std::map<std::string, CaseValu
   if (spec == nullptr)
     throw CaseError("--set " + assignment + ": unknown key '" + path + "' (cases/README.md lists every key)");
   toml::table parsed;
+  bool as_toml = true;
   try {
+    // "0.1 µm" unquoted is text, and must not reach toml++ (see refuseNonAsciiOutsideStrings).
+    refuseNonAsciiOutsideStrings("v = " + value, "--set");
     parsed = toml::parse("v = " + value);
+  } catch (const CaseError&) {
+    as_toml = false;
   } catch (const toml::parse_error&) {
+    as_toml = false;
+  }
+  if (!as_toml) {
     parsed = toml::table{};
     parsed.insert("v", value);
   }

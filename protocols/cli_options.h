@@ -16,7 +16,7 @@ inline CLI::Validator threadCountValidator() {
           if (used == value.size() && n >= 1) return "";
         } catch (const std::exception&) {
         }
-        return "--threads must be a whole number >= 1, got '" + value + "'";
+        return "must be a whole number >= 1, got '" + value + "'";
       },
       "INT >= 1");
 }

@@ -16,7 +16,10 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version are "errors" that succeed; every real one is one line.
+    if (e.get_exit_code() == 0) return app.exit(e);
+    std::cerr << "dem: error: " << e.what() << '\n';
+    return 2;
   } catch (const std::exception& e) {
     std::cerr << "dem: error: " << e.what() << '\n';
     return 1;

@@ -31,6 +31,15 @@ target_compile_definitions(run_tests PRIVATE DEM_BINARY="$<TARGET_FILE:dem>"
 add_dependencies(run_tests dem)
 gtest_discover_tests(run_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 
+# `dem run`'s porosity control on a quick specimen: a couple of minutes, label "slow".
+add_executable(run_slow_tests test_run_porosity.cpp)
+target_link_libraries(run_slow_tests PRIVATE dem_protocols GTest::gtest_main)
+target_compile_definitions(run_slow_tests PRIVATE DEM_BINARY="$<TARGET_FILE:dem>"
+                                                  DEM_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+add_dependencies(run_slow_tests dem)
+gtest_discover_tests(run_slow_tests DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 1800 LABELS slow ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+
 # Whole lab tests on quick specimens: a minute of simulation, so they carry the
 # label "slow" and run only in the Release pass of scripts/test.
 add_executable(protocol_slow_tests
@@ -71,16 +80,24 @@ add_test(NAME case_parser_corpus
          COMMAND case_parser_corpus ${CMAKE_CURRENT_SOURCE_DIR}/fuzz_corpus/case_parser ${PROJECT_SOURCE_DIR}/cases)
 
 # libFuzzer (clang only). The parser alone, without dem_protocols: the engine's
-# OpenMP and -march=native flags have no part in it.
+# OpenMP and -march=native flags have no part in it. toml++ is compiled in
+# (header-only) rather than taken from the system's shared library, so the
+# fuzzer sees its branches and ASan its memory. Its debug asserts are off, as in
+# the library the solver links: one fires on inputs it then refuses cleanly
+# ("[@x]" as a table header), and NDEBUG would turn them into clang assumptions.
 if(DEM_FUZZ)
   find_package(tomlplusplus REQUIRED)
-  set(dem_fuzz_flags -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
+  get_target_property(dem_toml_includes tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
+  set(dem_fuzz_flags -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g -UNDEBUG)
   add_library(dem_case_parser_fuzz STATIC ${PROJECT_SOURCE_DIR}/protocols/units.cpp
                                           ${PROJECT_SOURCE_DIR}/protocols/case_keys.cpp
                                           ${PROJECT_SOURCE_DIR}/protocols/case_file.cpp)
   target_include_directories(dem_case_parser_fuzz PUBLIC ${PROJECT_SOURCE_DIR}/protocols)
-  target_compile_options(dem_case_parser_fuzz PRIVATE ${dem_fuzz_flags} -fsanitize=fuzzer-no-link)
-  target_link_libraries(dem_case_parser_fuzz PRIVATE tomlplusplus::tomlplusplus)
+  target_include_directories(dem_case_parser_fuzz SYSTEM PRIVATE ${dem_toml_includes})
+  target_compile_definitions(dem_case_parser_fuzz PRIVATE TOML_HEADER_ONLY=1)
+  # A function-like macro: CMake drops those from compile definitions.
+  target_compile_options(dem_case_parser_fuzz PRIVATE ${dem_fuzz_flags} -fsanitize=fuzzer-no-link
+                                                      "-DTOML_ASSERT(expr)=((void)0)")
   add_executable(fuzz_case_parser fuzz_case_parser.cpp)
   target_compile_options(fuzz_case_parser PRIVATE ${dem_fuzz_flags} -fsanitize=fuzzer)
   target_link_options(fuzz_case_parser PRIVATE -fsanitize=fuzzer,address,undefined)

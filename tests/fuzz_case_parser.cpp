@@ -60,7 +60,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   } catch (const std::exception& e) {
     bug(std::string("the resolved case does not read back: ") + e.what() + "\n--- resolved ---\n" + resolved, text);
   }
-  if (again != resolved) bug("the resolved case changes on reading back:\n" + resolved + "--- read back ---\n" + again, text);
+  if (again != resolved)
+    bug("the resolved case changes on reading back:\n" + resolved + "--- read back ---\n" + again, text);
   return 0;
 }
 

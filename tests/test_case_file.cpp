@@ -64,7 +64,8 @@ std::string caseErrorOf(const std::string& toml, const std::vector<std::string>&
 // The message holds every part (key, place, what is allowed), on one line.
 void expectMessage(const std::string& message, std::initializer_list<std::string> parts) {
   ASSERT_FALSE(message.empty()) << "the case was accepted";
-  for (const std::string& p : parts) EXPECT_NE(message.find(p), std::string::npos) << "'" << p << "' not in: " << message;
+  for (const std::string& p : parts)
+    EXPECT_NE(message.find(p), std::string::npos) << "'" << p << "' not in: " << message;
   EXPECT_EQ(message.find('\n'), std::string::npos) << message;
 }
 
@@ -159,8 +160,9 @@ TEST(CaseErrors, ImpossiblePorosity) {
 }
 
 TEST(CaseErrors, UnknownChoice) {
-  expectMessage(caseErrorOf(kTri + "[material]\nsize_distribution = \"gaussian\"\n"),
-                {line(18), "material.size_distribution", "\"gaussian\"", "uniform_by_number, uniform_by_volume, grading"});
+  expectMessage(
+      caseErrorOf(kTri + "[material]\nsize_distribution = \"gaussian\"\n"),
+      {line(18), "material.size_distribution", "\"gaussian\"", "uniform_by_number, uniform_by_volume, grading"});
   expectMessage(caseErrorOf(replaced(kTri, "test = \"triaxial\"", "test = \"oedometer\"")),
                 {line(3), "case.test", "triaxial, static_simple_shear, cyclic_simple_shear"});
 }
@@ -191,10 +193,8 @@ TEST(CaseErrors, BadSet) {
   expectMessage(caseErrorOf(kTri, {"material.fricton=0.5"}), {"--set", "material.fricton", "unknown key"});
   expectMessage(caseErrorOf(kTri, {"material.friction=20"}),
                 {"--set material.friction", "out of range", "between 0 and 10"});
-  expectMessage(caseErrorOf(kTri, {"consolidation.stress=100"}),
-                {"--set consolidation.stress", "has no unit", "kPa"});
-  expectMessage(caseErrorOf(kTri, {"specimen.growth_stages=many"}),
-                {"--set specimen.growth_stages", "a whole number"});
+  expectMessage(caseErrorOf(kTri, {"consolidation.stress=100"}), {"--set consolidation.stress", "has no unit", "kPa"});
+  expectMessage(caseErrorOf(kTri, {"specimen.growth_stages=many"}), {"--set specimen.growth_stages", "a whole number"});
 }
 
 TEST(CaseErrors, InconsistentGradingAndApparatus) {
@@ -214,6 +214,33 @@ TEST(CaseErrors, InconsistentGradingAndApparatus) {
 TEST(CaseErrors, ControlCharactersStayOnOneLine) {
   const std::string msg = caseErrorOf(replaced(kTri, "test = \"triaxial\"", "test = \"tri\\naxial\""));
   expectMessage(msg, {line(3), "case.test", "tri\\x0Aaxial"});
+}
+
+// toml++ 3.3 has undefined behaviour on these (marzer/tomlplusplus#295): they
+// are refused before it reads them, while quoted text and comments keep any
+// character.
+TEST(CaseErrors, NonAsciiOutsideQuotes) {
+  expectMessage(caseErrorOf(kTri + "[material]\nradius_min = 0.1 \xC2\xB5m\n"),
+                {line(18), "not valid TOML", "non-ASCII character outside quotes", "\"0.1 \xC2\xB5m\""});
+  expectMessage(caseErrorOf(replaced(kTri, "name = \"t\"", "n\xC3\xA4me = \"t\"")), {line(2), "non-ASCII"});
+  expectMessage(caseErrorOf(replaced(kTri, "name = \"t\"", "name = \"\"\"\\\n\xC2\xA7\"\"\"")),
+                {line(2), "multi-line string"});
+  const std::string fine = replaced(kTri, "name = \"t\"", "name = \"\"\"caf\xC3\xA9 \"\"\"\" # \xC2\xB5 \xC3\xA9") +
+                           "[material]\nradius_min = '100 \xC2\xB5m'\nradius_max = \"\"\"0.2 mm\"\"\"\n";
+  EXPECT_EQ(caseErrorOf(fine), "");
+  EXPECT_EQ(Case::fromText(fine, "t.toml").name(), "caf\xC3\xA9 \"");
+  EXPECT_DOUBLE_EQ(Case::fromText(fine, "t.toml").number("material.radius_min"), 100e-6);
+  // A byte order mark is not text.
+  EXPECT_EQ(caseErrorOf("\xEF\xBB\xBF" + kTri), "");
+  // Quoted keys, arrays and inline tables keep any character in their strings.
+  for (const char* text : {"\"\xC2\xB5\" = 1\n", "x = [1,\n\"\xC2\xB5\",\n'\xC2\xB5']\n",
+                           "x = {a = 1, b = \"\xC2\xB5\"}\n", "[\"\xC3\xA9\"]\n", "1=\"\xC2\xB5\"\n"})
+    EXPECT_EQ(caseErrorOf(kTri + "[material]\n" + text).find("non-ASCII"), std::string::npos) << text;
+  // A --set value is text when it is not TOML, as "0.1 µm" unquoted is.
+  EXPECT_DOUBLE_EQ(Case::fromText(kTri, "t.toml", {"material.radius_min=100 \xC2\xB5m"}).number("material.radius_min"),
+                   100e-6);
+  // In a bare value a quote is part of the value, not the start of a string.
+  expectMessage(caseErrorOf(kTri + "[material]\nfriction = 1\"\xC2\xB5\"\n"), {line(18), "non-ASCII"});
 }
 
 TEST(CaseErrors, MissingFile) {
@@ -266,10 +293,10 @@ TEST(CaseFile, DefaultsFillIn) {
 TEST(CaseFile, SetOverridesWinOverTheFile) {
   const std::string file = kTri + "[material]\nfriction = 0.3\nradius_min = \"0.2 mm\"\nradius_max = \"0.3 mm\"\n";
   EXPECT_DOUBLE_EQ(Case::fromText(file, "t.toml").number("material.friction"), 0.3);
-  const Case c = Case::fromText(file, "t.toml",
-                                {"material.friction=0.6", "material.radius_min=0.1 mm", "material.radius_max=\"0.15 mm\"",
-                                 "case.name=other name", "case.seed=9", "output.snapshot_contacts=false",
-                                 "numerics.mass_scale=auto", "material.friction=0.55"});
+  const Case c = Case::fromText(
+      file, "t.toml",
+      {"material.friction=0.6", "material.radius_min=0.1 mm", "material.radius_max=\"0.15 mm\"", "case.name=other name",
+       "case.seed=9", "output.snapshot_contacts=false", "numerics.mass_scale=auto", "material.friction=0.55"});
   EXPECT_DOUBLE_EQ(c.number("material.friction"), 0.55);  // the last --set of a key wins
   EXPECT_DOUBLE_EQ(c.number("material.radius_min"), 0.1e-3);
   EXPECT_DOUBLE_EQ(c.number("material.radius_max"), 0.15e-3);
@@ -333,6 +360,7 @@ porosity_control = "none"
 porosity_rounds = 6
 generation_porosity = 0.36
 growth_friction = 0.2
+consolidation_friction = 0.1
 initial_size_fraction = 0.6
 growth_stages = 30
 steps_per_stage = 150
@@ -495,8 +523,8 @@ locked_fraction = "-0 %"
 checkpoint_steps = 1000000000000000
 )";
   const Case c = Case::fromText(file, "t.toml",
-                                {"case.name=\"say \\\"hi\\\"\\\\ \\n\\t\\u0001\\u007F ü\"", "case.seed=9000000000000000",
-                                 "specimen.porosity=90 %"});
+                                {"case.name=\"say \\\"hi\\\"\\\\ \\n\\t\\u0001\\u007F ü\"",
+                                 "case.seed=9000000000000000", "specimen.porosity=90 %"});
   EXPECT_EQ(c.name(), "say \"hi\"\\ \n\t\x01\x7f ü");
   expectRoundTrip(c, "awkward values");
   const std::string resolved = c.resolvedToml();
@@ -522,7 +550,8 @@ std::string readText(const fs::path& p) {
 // A fresh folder for one test.
 fs::path testDir() {
   const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
-  const fs::path dir = fs::path(DEM_TEST_OUTPUT_DIR) / "case_cli" / (std::string(info->test_suite_name()) + "." + info->name());
+  const fs::path dir =
+      fs::path(DEM_TEST_OUTPUT_DIR) / "case_cli" / (std::string(info->test_suite_name()) + "." + info->name());
   fs::remove_all(dir);
   fs::create_directories(dir);
   return dir;
@@ -530,7 +559,8 @@ fs::path testDir() {
 
 // Runs `dem <args>` (a shell line) in `dir`.
 CliResult runDem(const fs::path& dir, const std::string& args) {
-  const std::string cmd = "cd '" + dir.string() + "' && '" + std::string(DEM_BINARY) + "' " + args + " >stdout.txt 2>stderr.txt";
+  const std::string cmd =
+      "cd '" + dir.string() + "' && '" + std::string(DEM_BINARY) + "' " + args + " >stdout.txt 2>stderr.txt";
   const int status = std::system(cmd.c_str());
   CliResult r;
   r.status = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -552,10 +582,9 @@ void expectOneErrorLine(const CliResult& r, std::initializer_list<std::string> p
 
 const std::string kQuickCase = std::string(DEM_SOURCE_DIR) + "/cases/quick/cdss_quick.toml";
 // cdss_quick shrunk to a couple of hundred spheres.
-const std::string kTiny =
-    "'" + kQuickCase +
-    "' --set 'apparatus.diameter=2.4 mm' --set 'apparatus.height=1.2 mm' --set apparatus.rings=4 "
-    "--set 'material.radius_min=0.1 mm' --set 'material.radius_max=0.15 mm'";
+const std::string kTiny = "'" + kQuickCase +
+                          "' --set 'apparatus.diameter=2.4 mm' --set 'apparatus.height=1.2 mm' --set apparatus.rings=4 "
+                          "--set 'material.radius_min=0.1 mm' --set 'material.radius_max=0.15 mm'";
 
 }  // namespace
 
