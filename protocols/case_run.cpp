@@ -36,12 +36,14 @@ const char* const kStageNames[] = {"generate", "consolidate", "shear", "finished
 // One consolidation of the preparation: after generation, after a radius
 // correction, or after a deletion.
 struct PreparationRow {
-  double round = 0;        // 0, 1, 2 ...
-  double deletion = 0;     // 1 when the round followed a deletion
-  double particles = 0;    // -
-  double porosity = 0;     // - , at the end of the consolidation
-  double steps = 0;        // steps the consolidation took
-  double mean_stress = 0;  // Pa, Love-Weber
+  double round = 0;                       // 0, 1, 2 ...
+  double deletion = 0;                    // 1 when the round followed a deletion
+  double particles = 0;                   // -
+  double porosity = 0;                    // - , at the end of the consolidation
+  double steps = 0;                       // steps the consolidation took
+  double mean_stress = 0;                 // Pa, Love-Weber
+  double coordination = 0;                // mechanical (rattlers excluded), -
+  double fabric[6] = {0, 0, 0, 0, 0, 0};  // xx, yy, zz, xy, xz, yz, -
 };
 
 // What the runner remembers between chunks (saved in checkpoints as it is).
@@ -259,6 +261,9 @@ void Runner::consolidationFinished() {
   row.particles = static_cast<double>(r.particles);
   row.porosity = r.porosity;
   row.mean_stress = r.mean_stress;
+  row.coordination = r.mechanical_coordination;
+  const int fabric_index[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
+  for (int k = 0; k < 6; ++k) row.fabric[k] = r.fabric(fabric_index[k][0], fabric_index[k][1]);
   preparation_.push_back(row);
   std::ostringstream s;
   s << "consolidate: equilibrium at porosity " << r.porosity << " with " << r.particles << " spheres";
@@ -449,13 +454,11 @@ fs::path Runner::finish() {
               {"after_deletion", "-", {}},
               {"particles", "-", {}},
               {"porosity", "-", {}},
-              {"mean_stress", "Pa", {}}}};
+              {"mean_stress", "Pa", {}},
+              {"coordination", "-", {}}}};
   for (const PreparationRow& row : preparation_) {
-    prep.columns[0].values.push_back(row.round);
-    prep.columns[1].values.push_back(row.deletion);
-    prep.columns[2].values.push_back(row.particles);
-    prep.columns[3].values.push_back(row.porosity);
-    prep.columns[4].values.push_back(row.mean_stress);
+    const double values[] = {row.round, row.deletion, row.particles, row.porosity, row.mean_stress, row.coordination};
+    for (std::size_t c = 0; c < prep.columns.size(); ++c) prep.columns[c].values.push_back(values[c]);
   }
   tables.push_back(prep);
 
@@ -470,6 +473,10 @@ fs::path Runner::finish() {
   add("porosity_generated", state_.porosity_generated, "-");
   add("porosity", consolidated.porosity, "-");
   add("mean_stress_consolidated", consolidated.mean_stress, "Pa");
+  // The specimen report before shear: coordination and fabric tensor (issue 4).
+  add("coordination", consolidated.coordination, "-");
+  const char* fabric_names[6] = {"fabric_xx", "fabric_yy", "fabric_zz", "fabric_xy", "fabric_xz", "fabric_yz"};
+  for (int k = 0; k < 6; ++k) add(fabric_names[k], consolidated.fabric[k], "-");
   add("time_step", state_.time_step, "s");
   add("mass_scale", state_.mass_scale, "-");
   add("critical_step", state_.critical_step, "s");

@@ -31,11 +31,13 @@ target_compile_definitions(run_tests PRIVATE DEM_BINARY="$<TARGET_FILE:dem>"
 add_dependencies(run_tests dem)
 gtest_discover_tests(run_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 
-# `dem run`'s porosity control on a quick specimen: a couple of minutes, label "slow".
+# `dem run`'s porosity control on a quick specimen and the quick cases of
+# cases/quick/: a few minutes, label "slow".
 add_executable(run_slow_tests test_run_porosity.cpp)
 target_link_libraries(run_slow_tests PRIVATE dem_protocols GTest::gtest_main)
 target_compile_definitions(run_slow_tests PRIVATE DEM_BINARY="$<TARGET_FILE:dem>"
-                                                  DEM_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}")
+                                                  DEM_TEST_OUTPUT_DIR="${CMAKE_CURRENT_BINARY_DIR}"
+                                                  DEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(run_slow_tests dem)
 gtest_discover_tests(run_slow_tests DISCOVERY_TIMEOUT 60
                      PROPERTIES TIMEOUT 1800 LABELS slow ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")

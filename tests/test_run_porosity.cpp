@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 
 #include "results_file.h"
@@ -83,4 +84,27 @@ TEST(RunPorosity, DeletionMeetsTheTargetAtTheConsolidationStress) {
   // The preparation table records each consolidation: the first, one per deletion, the settling one.
   for (const Table& t : r.tables)
     if (t.name == "preparation") EXPECT_GE(t.columns.front().values.size(), 3u);
+}
+
+// Every quick case in cases/quick/ runs to a complete result that reports the
+// specimen (N, porosity, coordination, fabric) and the test's own metrics.
+TEST(RunQuickCases, EachRunsToACompleteResult) {
+  const std::map<std::string, std::string> metric_of_test = {
+      {"cdss_quick", "ue_1"}, {"sdss_quick", "peak_shear_stress"}, {"triaxial_quick", "peak_deviator_stress"}};
+  for (const auto& [name, metric] : metric_of_test) {
+    const fs::path dir = fs::path(DEM_TEST_OUTPUT_DIR) / "quick_cases" / name;
+    fs::remove_all(dir);
+    const fs::path case_file = fs::path(DEM_SOURCE_DIR) / "cases" / "quick" / (name + ".toml");
+    const std::string cmd = std::string("OMP_WAIT_POLICY=PASSIVE '") + DEM_BINARY + "' run '" + case_file.string() +
+                            "' --out '" + dir.string() + "' 2>/dev/null >/dev/null";
+    const int status = std::system(cmd.c_str());
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << name;
+    const ResultFile r = readResultFile(dir / "result.h5");
+    EXPECT_GT(summaryValue(r, "particles"), 300.0) << name;
+    EXPECT_GT(summaryValue(r, "coordination"), 3.0) << name;
+    // The fabric tensor's trace is 1 by definition.
+    EXPECT_NEAR(summaryValue(r, "fabric_xx") + summaryValue(r, "fabric_yy") + summaryValue(r, "fabric_zz"), 1.0, 1e-9)
+        << name;
+    EXPECT_GT(summaryValue(r, metric), 0.0) << name;
+  }
 }
