@@ -62,6 +62,10 @@ const KeySpec kKeys[] = {
     // --- [specimen]
     {"specimen.porosity", Quantity, D::Fraction, "", kAllTests, 0.2, 0.9, false, false, "",
      "Target porosity of the specimen at the consolidation stress."},
+    {"specimen.porosity_region", Choice, D::Dimensionless, "container", kAllTests, -kBig, kBig, false, false,
+     "container|interior",
+     "Where the porosity is measured: the whole container, or its interior less one largest diameter along every "
+     "wall (where PFC users place measurement spheres; walls loosen the packing next to them)."},
     {"specimen.porosity_tolerance", Quantity, D::Fraction, "0.002", kAllTests, 0, 0.1, true, false, "",
      "How close the consolidated porosity must come to the target."},
     {"specimen.porosity_control", Choice, D::Dimensionless, "deletion", kAllTests, -kBig, kBig, false, false,
@@ -74,7 +78,8 @@ const KeySpec kKeys[] = {
      "Porosity the growth fills the apparatus to before consolidation; auto: the target porosity. Grow denser "
      "than the target when porosity_control is deletion."},
     {"specimen.growth_friction", Quantity, D::Dimensionless, "0", kAllTests, 0, 10, false, false, "",
-     "Particle friction during generation. Keep it low: frictional spheres jam early and the growth then overloads them."},
+     "Particle friction during generation. Keep it low: frictional spheres jam early and the growth then overloads "
+     "them."},
     {"specimen.consolidation_friction", Quantity, D::Dimensionless, "auto", kAllTests, 0, 10, false, true, "",
      "Particle friction during the first consolidation (low: dense); auto: material.friction. Reconsolidation "
      "after deletion uses material.friction."},

@@ -33,13 +33,14 @@ namespace {
 enum Stage : std::int32_t { kGenerate = 0, kConsolidate = 1, kShear = 2, kFinished = 3 };
 const char* const kStageNames[] = {"generate", "consolidate", "shear", "finished"};
 
-// One consolidation of the preparation: after generation, after a radius
-// correction, or after a deletion.
+// One consolidation of the preparation: after generation, after a deletion,
+// or the settling one before shear.
 struct PreparationRow {
   double round = 0;                       // 0, 1, 2 ...
   double deletion = 0;                    // 1 when the round followed a deletion
   double particles = 0;                   // -
-  double porosity = 0;                    // - , at the end of the consolidation
+  double porosity = 0;                    // - , at the end of the consolidation, where the case measures it
+  double porosity_container = 0;          // - , of the whole container
   double steps = 0;                       // steps the consolidation took
   double mean_stress = 0;                 // Pa, Love-Weber
   double coordination = 0;                // mechanical (rattlers excluded), -
@@ -92,6 +93,14 @@ void writeFileAtomically(const fs::path& path, const std::string& bytes) {
   ::fsync(fd);
   ::close(fd);
   fs::rename(tmp, path);
+}
+
+// The specimen region less a layer of one largest particle diameter along
+// every wall, where the walls loosen the packing.
+Region interiorRegion(const Region& specimen, double radius_max) {
+  const double layer = 2.0 * radius_max;
+  return Region::cylinder(specimen.centre_x, specimen.centre_y, specimen.radius - layer, specimen.z_lo + layer,
+                          specimen.z_hi - layer);
 }
 
 std::string shortNumber(double v) {
@@ -254,12 +263,18 @@ void Runner::beginConsolidation() {
 // Consolidation ended: correct the porosity, loosen by deletion, or go on to shear.
 void Runner::consolidationFinished() {
   const Region region = apparatus_.specimenRegion(system_);
-  const SpecimenReport r = describeSpecimen(system_, region);
+  SpecimenReport r = describeSpecimen(system_, region);
+  const double porosity_container = r.porosity;
+  // The porosity the target refers to: of the whole container, or of its
+  // interior away from the walls, where PFC users put measurement spheres.
+  if (case_.text("specimen.porosity_region") == "interior")
+    r.porosity = porosity(system_, interiorRegion(region, case_.number("material.radius_max")));
   PreparationRow row;
   row.round = static_cast<double>(preparation_.size());
   row.deletion = state_.loosen_rounds > 0 ? 1.0 : 0.0;
   row.particles = static_cast<double>(r.particles);
   row.porosity = r.porosity;
+  row.porosity_container = porosity_container;
   row.mean_stress = r.mean_stress;
   row.coordination = r.mechanical_coordination;
   const int fabric_index[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
@@ -295,7 +310,10 @@ void Runner::consolidationFinished() {
       const double aim = r.porosity + (target - r.porosity) / (1.0 - 0.85 * state_.compaction_share);
       state_.deletion_from = r.porosity;
       state_.deletion_aim = aim;
-      const std::size_t deleted = loosenByDeletion(system_, region, aim, loosenSeed(case_, state_.loosen_rounds));
+      // Deletion picks spheres anywhere, which loosens the container and its
+      // interior alike: aim the container at the same rise.
+      const std::size_t deleted = loosenByDeletion(system_, region, porosity_container + (aim - r.porosity),
+                                                   loosenSeed(case_, state_.loosen_rounds));
       state_.particles_deleted += deleted;
       // Reconsolidate with the material's friction: a frictionless packing
       // would close every hole the deletion left and return to its density.
@@ -455,9 +473,11 @@ fs::path Runner::finish() {
               {"particles", "-", {}},
               {"porosity", "-", {}},
               {"mean_stress", "Pa", {}},
-              {"coordination", "-", {}}}};
+              {"coordination", "-", {}},
+              {"porosity_container", "-", {}}}};
   for (const PreparationRow& row : preparation_) {
-    const double values[] = {row.round, row.deletion, row.particles, row.porosity, row.mean_stress, row.coordination};
+    const double values[] = {row.round,       row.deletion,     row.particles,         row.porosity,
+                             row.mean_stress, row.coordination, row.porosity_container};
     for (std::size_t c = 0; c < prep.columns.size(); ++c) prep.columns[c].values.push_back(values[c]);
   }
   tables.push_back(prep);
@@ -472,6 +492,7 @@ fs::path Runner::finish() {
   add("particles_deleted", static_cast<double>(state_.particles_deleted), "-");
   add("porosity_generated", state_.porosity_generated, "-");
   add("porosity", consolidated.porosity, "-");
+  add("porosity_container", consolidated.porosity_container, "-");
   add("mean_stress_consolidated", consolidated.mean_stress, "Pa");
   // The specimen report before shear: coordination and fabric tensor (issue 4).
   add("coordination", consolidated.coordination, "-");

@@ -357,6 +357,7 @@ height = "20 mm"
 porosity = "38 %"
 porosity_tolerance = "0.5 %"
 porosity_control = "none"
+porosity_region = "interior"
 porosity_rounds = 6
 generation_porosity = 0.36
 growth_friction = 0.2

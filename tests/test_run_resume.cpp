@@ -21,7 +21,9 @@ using namespace dem;
 
 namespace {
 
-// About 200 spheres in a 4-ring stack, one cycle: a few seconds.
+// About 350 spheres in a 4-ring stack, one cycle: a few seconds. Soft
+// contacts (0.2 GPa) keep the consolidation short (and the test quick under
+// the sanitizers).
 const char* const kTinyCase = R"(
 [case]
 name = "tiny_cdss"
@@ -32,6 +34,7 @@ seed = 5
 radius_min = "0.1 mm"
 radius_max = "0.15 mm"
 friction = 0.5
+contact_modulus = "0.2 GPa"
 
 [apparatus]
 diameter = "2.4 mm"
@@ -195,18 +198,20 @@ TEST(RunCase, ResumeAfterSigkillGivesTheSameBits) {
     execl(DEM_BINARY, DEM_BINARY, "run", cf.c_str(), "--out", out.c_str(), "--threads", "2", nullptr);
     _exit(127);
   }
-  bool killed = false;
-  for (int k = 0; k < 6000 && !killed; ++k) {
+  // Watch the log until the run has checkpointed twice in the cyclic phase
+  // (however slow the machine or the sanitizers make it), then kill it.
+  bool killed = false, exited = false;
+  int status = 0;
+  while (!killed && !exited) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (countOf(slurp(log), "checkpoint: shear") >= 2) {
       kill(child, SIGKILL);
       killed = true;
+    } else {
+      exited = waitpid(child, &status, WNOHANG) == child;  // finished before we could kill it
     }
-    int status = 0;
-    if (!killed && waitpid(child, &status, WNOHANG) == child) break;  // finished before we could kill it
   }
-  int status = 0;
-  waitpid(child, &status, 0);
+  if (killed) waitpid(child, &status, 0);
   ASSERT_TRUE(killed) << "the run ended before a checkpoint inside the cyclic phase:\n" << slurp(log);
   ASSERT_TRUE(WIFSIGNALED(status));
   EXPECT_FALSE(fs::exists(dir / "killed" / "result.h5")) << "a killed run must not leave a result";
