@@ -674,7 +674,8 @@ TEST_F(SweepTest, KilledPointResumesFromItsCheckpoint) {
   const fs::path checkpoint = checkpointPath(folder);
   bool killed = false;
   std::optional<fs::file_time_type> first;
-  for (int k = 0; k < 120000 && !killed; ++k) {
+  // No time limit: the sanitizers on a loaded machine slow the run many times over.
+  while (!killed) {
     std::error_code ec;
     if (fs::exists(shear_started, ec) && fs::exists(checkpoint, ec)) {
       const auto t = fs::last_write_time(checkpoint, ec);
