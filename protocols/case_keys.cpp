@@ -114,7 +114,7 @@ const KeySpec kKeys[] = {
     {"consolidation.unbalanced_ratio", Quantity, D::Dimensionless, "1e-3", kAllTests, 0, 1, true, false, "",
      "Unbalanced-force ratio accepted at equilibrium."},
     {"consolidation.creep", Quantity, D::Dimensionless, "1e-7", kSimpleShear, 0, 1, true, false, "",
-     "Simple shear: relative height change per 1000 steps accepted at equilibrium."},
+     "Cyclic simple shear: relative height change per 1000 steps accepted at equilibrium before cycling."},
     {"consolidation.servo_relaxation", Quantity, D::Dimensionless, "0.5", kAllTests, 0, 1, true, false, "",
      "Servo gain: share of the stress error a wall corrects per step."},
     {"consolidation.max_steps", Integer, D::Dimensionless, "1000000", kAllTests, 1, 1e15, false, false, "",

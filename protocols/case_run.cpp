@@ -329,7 +329,9 @@ void Runner::consolidationFinished() {
       return;
     }
   }
-  if (!state_.strict_consolidation) {
+  // Only constant-volume cycling needs a specimen that has stopped creeping
+  // (its caps are fixed from the first step); the other tests keep the servo on.
+  if (!state_.strict_consolidation && case_.test() == kCyclicSimpleShear) {
     // The porosity is right: let the specimen settle fully before shear.
     progress_.note("consolidate: porosity on target; settling until the creep stops");
     state_.strict_consolidation = 1;
