@@ -102,7 +102,8 @@ void addRunCommands(CLI::App& app) {
   auto markdown = std::make_shared<bool>(false);
   CLI::App* keys = app.add_subcommand("keys", "list every case key with unit, default and meaning");
   keys->add_flag("--markdown", *markdown, "as the Markdown table of cases/README.md");
-  keys->callback([] { std::cout << keysMarkdown(); });
+  // The callback holds the flag's storage, so it lives as long as the command.
+  keys->callback([markdown] { std::cout << keysMarkdown(); });
 }
 
 }  // namespace dem
