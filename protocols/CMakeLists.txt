@@ -22,6 +22,7 @@ add_library(dem_protocols
   size_distribution.cpp
   simple_shear.cpp
   specimen.cpp
+  stop_request.cpp
   sweep_file.cpp
   sweep_run.cpp
   triaxial.cpp

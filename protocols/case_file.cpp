@@ -551,4 +551,14 @@ std::string Case::resolvedToml() const {
   return out.str();
 }
 
+bool isSameCase(std::string_view stored_resolved, const Case& current) {
+  const std::string now = current.resolvedToml();
+  if (stored_resolved == now) return true;
+  try {
+    return Case::fromText(stored_resolved, "stored case").resolvedToml() == now;
+  } catch (const CaseError&) {
+    return false;
+  }
+}
+
 }  // namespace dem

@@ -65,6 +65,12 @@ class Case {
   std::string source_;
 };
 
+// Whether a resolved case stored earlier (in a checkpoint or a results file)
+// is `current`. The stored text is read back against today's key table, so a
+// key added since, at its default, does not make an old run a different case;
+// a changed value, or a key that no longer exists, does.
+bool isSameCase(std::string_view stored_resolved, const Case& current);
+
 // A case's value re-read from text as a user would write it (for sweeps).
 std::string formatCaseValue(const CaseValue& v);
 

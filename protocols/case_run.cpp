@@ -22,6 +22,7 @@
 #include "progress.h"
 #include "results_file.h"
 #include "state_stream.h"
+#include "stop_request.h"
 #include "system_state.h"
 
 namespace dem {
@@ -255,8 +256,10 @@ void Runner::generate() {
 
 void Runner::beginConsolidation() {
   if (!test_) test_ = makeLabTest(case_, system_, apparatus_);
-  // Without porosity control the first consolidation is the last one.
-  state_.strict_consolidation = case_.text("specimen.porosity_control") == "none";
+  // Without porosity control the first consolidation is the last one; only
+  // constant-volume cycling needs it strict (ending in holds at fixed height).
+  state_.strict_consolidation =
+      case_.text("specimen.porosity_control") == "none" && case_.test() == kCyclicSimpleShear;
   test_->beginConsolidation(state_.strict_consolidation != 0);
 }
 
@@ -329,11 +332,10 @@ void Runner::consolidationFinished() {
       return;
     }
   }
-  // Only constant-volume cycling needs a specimen that has stopped creeping
-  // (its caps are fixed from the first step); the other tests keep the servo on.
+  // Only constant-volume cycling needs a specimen at rest with its caps fixed
+  // (they stay fixed from the first cycle); the other tests keep the servo on.
   if (!state_.strict_consolidation && case_.test() == kCyclicSimpleShear) {
-    // The porosity is right: let the specimen settle fully before shear.
-    progress_.note("consolidate: porosity on target; settling until the creep stops");
+    progress_.note("consolidate: porosity on target; holding the height until sigma_v stops relaxing");
     state_.strict_consolidation = 1;
     test_->beginConsolidation(true);
     return;
@@ -390,6 +392,14 @@ void Runner::runLongPhase(bool shear) {
     const double since = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_checkpoint_).count();
     const bool by_steps = checkpoint_steps > 0 && system_.stepCount() - last_checkpoint_step_ >= checkpoint_steps;
     if (!done && (by_steps || since >= checkpoint_s)) checkpoint();
+    if (!done && stopRequested()) {
+      checkpoint();
+      progress_.endPhase();
+      std::ostringstream m;
+      m << "stopped on request at step " << system_.stepCount() << " (" << kStageNames[stage]
+        << "); the checkpoint in " << options_.out_dir.string() << " holds everything: continue with --resume";
+      throw RunStopped(m.str());
+    }
   }
   progress_.endPhase();
   if (shear) {
@@ -426,7 +436,7 @@ void Runner::loadCheckpoint() {
   if (!in) throw RunError("cannot read the checkpoint " + path.string());
   try {
     StateReader r(in, StateReader::remainingBytes(in));
-    if (r.readString("case") != case_.resolvedToml())
+    if (!isSameCase(r.readString("case"), case_))
       throw RunError("the checkpoint in " + options_.out_dir.string() +
                      " belongs to a different case (the resolved case differs); resume with the case and --set "
                      "values it started with, or start over with --force");

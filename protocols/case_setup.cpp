@@ -156,7 +156,11 @@ std::unique_ptr<LabTest> makeLabTest(const Case& c, System& system, const CaseAp
   p.servo_relaxation = c.number("consolidation.servo_relaxation");
   p.consolidation_tolerance = c.number("consolidation.tolerance");
   p.consolidation_unbalanced = c.number("consolidation.unbalanced_ratio");
-  p.consolidation_creep = c.number("consolidation.creep");
+  if (c.test() == kCyclicSimpleShear) {
+    p.hold_drift = c.number("consolidation.hold_drift");
+    p.hold_tolerance = c.number("consolidation.hold_tolerance");
+    p.hold_rounds = static_cast<int>(c.integer("consolidation.hold_rounds"));
+  }
   p.max_consolidation_steps = static_cast<std::uint64_t>(c.integer("consolidation.max_steps"));
   p.max_inertial_number = c.number("numerics.max_inertial_number");
   p.record_every = static_cast<std::uint64_t>(c.integer("loading.record_every"));

@@ -8,6 +8,7 @@
 #include "case_setup.h"
 #include "cli_options.h"
 #include "progress.h"
+#include "stop_request.h"
 
 namespace dem {
 
@@ -71,6 +72,7 @@ void addRunCommands(CLI::App& app) {
   run->add_flag("--force", args->force, "discard what the folder holds and start over");
   run->add_option("--set", args->set, "override a key: --set material.friction=0.5 (repeatable)");
   run->callback([args] {
+    installStopHandlers();
     const Case c = Case::fromFile(args->case_file, args->set);
     refuseImpossibleTimeStep(c, args->case_file);
     RunOptions o;

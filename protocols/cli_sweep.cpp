@@ -8,6 +8,7 @@
 
 #include "cli_options.h"
 #include "progress.h"
+#include "stop_request.h"
 #include "sweep_run.h"
 
 namespace dem {
@@ -99,6 +100,7 @@ void addSweepCommand(CLI::App& app) {
       o.threads = args->threads;
       o.log = &std::cerr;
       o.interactive = isTerminal(std::cerr);
+      installStopHandlers();
       report = runSweep(sweep, o);
     }
     std::cout << report.csv.string() << '\n';

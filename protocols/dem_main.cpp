@@ -6,6 +6,7 @@
 #include "cli_bench.h"
 #include "cli_run.h"
 #include "cli_sweep.h"
+#include "stop_request.h"
 
 int main(int argc, char** argv) {
   CLI::App app{"dem: discrete element solver"};
@@ -20,6 +21,9 @@ int main(int argc, char** argv) {
     if (e.get_exit_code() == 0) return app.exit(e);
     std::cerr << "dem: error: " << e.what() << '\n';
     return 2;
+  } catch (const dem::RunStopped& e) {
+    std::cerr << "dem: " << e.what() << '\n';
+    return 130;  // the shell's code for a run ended by a signal it was sent
   } catch (const std::exception& e) {
     std::cerr << "dem: error: " << e.what() << '\n';
     return 1;

@@ -29,7 +29,7 @@ class LabTest {
   virtual ~LabTest() = default;
 
   // Consolidation to the case's stress; advance() returns true once in
-  // equilibrium. A strict one also waits for the specimen to stop creeping
+  // equilibrium. A strict one also ends at rest with the loading walls fixed
   // (the state shear starts from); a preliminary one, between deletions, does not.
   virtual void beginConsolidation(bool strict = true) = 0;
   virtual bool advanceConsolidation(std::uint64_t max_steps) = 0;

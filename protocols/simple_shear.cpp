@@ -93,37 +93,57 @@ void SimpleShearTest::beginConsolidation(bool strict) {
   state_ = SimpleShearState{};
   state_.strict = strict ? 1 : 0;
   state_.servo_max_speed = servoSpeedLimit(system_);
-  state_.height_at_check = stack_.specimenHeight(system_);
 }
 
 bool SimpleShearTest::advanceConsolidation(std::uint64_t max_steps) {
   servo_.max_speed = state_.servo_max_speed;
   const double target = params_.vertical_stress;
+  constexpr std::uint64_t kCheckEvery = 1000;
   for (std::uint64_t n = 0; n < max_steps; ++n) {
     if (state_.steps >= params_.max_consolidation_steps) {
       std::ostringstream msg;
       msg << "simple shear consolidation did not reach " << target << " Pa within " << state_.steps
           << " steps (vertical " << verticalStress() << " Pa, unbalanced-force ratio " << unbalancedForceRatio(system_)
+          << (state_.holding ? ", holding the height" : "")
           << "); raise consolidation.max_steps or loosen consolidation.unbalanced_ratio";
       throw std::runtime_error(msg.str());
     }
     system_.step();
     ++state_.steps;
-    driveServo();
-    // Equilibrium is the stress on target, small unbalanced forces, and a top
-    // wall that has stopped: a servo that keeps pushing hides a creeping specimen.
-    if (state_.steps % 1000 == 0) {
-      const double height = stack_.specimenHeight(system_);
-      const bool settled =
-          !state_.strict || std::abs(height - state_.height_at_check) < params_.consolidation_creep * height;
-      state_.height_at_check = height;
-      if (settled && std::abs(verticalStress() - target) < params_.consolidation_tolerance * target &&
-          unbalancedForceRatio(system_) < params_.consolidation_unbalanced) {
-        system_.walls()[stack_.top].velocity.setZero();
+    if (!state_.holding) {
+      driveServo();
+      if (state_.steps % kCheckEvery != 0) continue;
+      if (std::abs(verticalStress() - target) >= params_.consolidation_tolerance * target ||
+          unbalancedForceRatio(system_) >= params_.consolidation_unbalanced)
+        continue;
+      system_.walls()[stack_.top].velocity.setZero();
+      if (!state_.strict) {
         state_.height0 = stack_.specimenHeight(system_);
         return true;
       }
+      state_.holding = 1;
+      state_.stress_sum = 0.0;
+      state_.stress_window_mean = 0.0;
+      continue;
     }
+    // Holding: the caps stay where the servo left them until the stress,
+    // averaged over a window (vibrations make single values noisy), stops relaxing.
+    state_.stress_sum += verticalStress();
+    if (state_.steps % kCheckEvery != 0) continue;
+    const double mean = state_.stress_sum / static_cast<double>(kCheckEvery);
+    const bool first_window = state_.stress_window_mean == 0.0;
+    const bool settled = !first_window && std::abs(mean - state_.stress_window_mean) < params_.hold_drift * target &&
+                         unbalancedForceRatio(system_) < params_.consolidation_unbalanced;
+    state_.stress_sum = 0.0;
+    state_.stress_window_mean = mean;
+    if (!settled) continue;
+    ++state_.hold_round;
+    if (std::abs(verticalStress() - target) < params_.hold_tolerance * target ||
+        state_.hold_round >= params_.hold_rounds) {
+      state_.height0 = stack_.specimenHeight(system_);
+      return true;
+    }
+    state_.holding = 0;  // relaxed too far from the target: servo again, then hold again
   }
   return false;
 }
@@ -154,8 +174,10 @@ void SimpleShearTest::beginShear() {
   if (state_.height0 <= 0.0)
     throw std::logic_error("simple shear needs a consolidated specimen: call consolidate() first");
   const double height0 = state_.height0;
+  const std::int32_t holds = state_.hold_round;
   state_ = SimpleShearState{};
   state_.height0 = height0;
+  state_.hold_round = holds;
   samples_.clear();
   peak_ue_per_cycle_.clear();
   lockRandomRotations(system_, params_.locked_fraction, params_.lock_seed);
@@ -291,6 +313,11 @@ std::vector<LabTest::Metric> SimpleShearTest::metrics() const {
     m.push_back({"final_shear_stress", last.shear_stress, "Pa"});
     m.push_back({"final_stress_ratio", last.shear_stress / params_.vertical_stress, "-"});
     m.push_back({"final_vertical_strain", last.vertical_strain, "-"});
+    // How well the servo held sigma_v: the worst mean over a sampling interval.
+    double worst = 0.0;
+    for (std::size_t k = 1; k < samples_.size(); ++k)
+      worst = std::max(worst, std::abs(samples_[k].vertical_stress_mean - params_.vertical_stress));
+    m.push_back({"sigma_v_max_error", worst / params_.vertical_stress, "-"});
     return m;
   }
   auto ueAfter = [&](std::size_t cycle) {
@@ -299,6 +326,7 @@ std::vector<LabTest::Metric> SimpleShearTest::metrics() const {
     return cycle <= peak_ue_per_cycle_.size() ? peak_ue_per_cycle_[cycle - 1] : peak_ue_per_cycle_.back();
   };
   m.push_back({"sigma_v0", state_.sigma_v0, "Pa"});
+  m.push_back({"consolidation_holds", static_cast<double>(state_.hold_round), "-"});
   m.push_back({"ue_1", ueAfter(1), "-"});
   m.push_back({"ue_final", ueAfter(peak_ue_per_cycle_.size()), "-"});
   if (params_.max_cycles >= 50) m.push_back({"ue_50", ueAfter(50), "-"});

@@ -23,11 +23,16 @@ struct SimpleShearParams {
   double vertical_stress = 100e3;         // Pa, consolidation (and SDSS) vertical stress
   double servo_relaxation = 0.5;          // -
   double consolidation_tolerance = 0.01;  // relative, -
-  // Equilibrium before shear must be strict: with stiff contacts (overlaps of
-  // about 1e-5 of a diameter at 100 kPa) a creep of 1e-5 in height per 1000
-  // steps, once the caps are fixed, relaxes sigma_v by more than half.
   double consolidation_unbalanced = 1e-3;  // unbalanced-force ratio accepted, -
-  double consolidation_creep = 1e-7;       // height change per 1000 steps accepted, relative, -
+  // Before constant-volume cycling the specimen must be at rest with its caps
+  // fixed: with stiff contacts (overlaps of about 1e-5 of a diameter at
+  // 100 kPa) a creep of 1e-5 in height relaxes sigma_v by more than half. A
+  // strict consolidation therefore ends in holds at constant height, each
+  // until sigma_v stops relaxing, with the servo in between while the held
+  // stress is off the target by more than hold_tolerance.
+  double hold_drift = 1e-4;      // change of the 1000-step mean of sigma_v accepted, relative to the target, -
+  double hold_tolerance = 0.02;  // held sigma_v accepted, relative to the target, -
+  int hold_rounds = 4;           // holds at most; the last one is accepted as it is
   std::uint64_t max_consolidation_steps = 1000000;
   double max_inertial_number = 1e-3;  // quasi-static bound, -
   std::uint64_t record_every = 200;   // steps between samples
@@ -66,17 +71,19 @@ enum class SimpleShearMode { Static, Cyclic };
 struct SimpleShearState {
   std::uint64_t steps = 0;  // steps in the present phase
   double height0 = 0.0;     // m, specimen height at the end of consolidation
-  double height_at_check = 0.0;
+  double stress_sum = 0.0;        // consolidation hold, static shear: vertical stress summed since the last check, Pa
+  double stress_window_mean = 0.0;  // consolidation hold: mean vertical stress of the last 1000 steps, Pa
   double shear_start_time = 0.0;  // s
   double strain = 0.0;            // static: shear strain reached, -
-  double stress_sum = 0.0;        // static: vertical stress summed since the last sample, Pa
   double sigma_v0 = 0.0;          // cyclic: vertical stress at the start of cycling, Pa
   double peak_in_cycle = 0.0;     // cyclic: highest ue in the present cycle, -
   double servo_max_speed = 0.0;   // m/s
   double cycle_time_step = 0.0;   // cyclic: the step the sine is counted in (fixed at the start), s
   std::uint64_t steps_per_cycle = 0;
   int cycles_to_liquefaction = 0;
-  std::uint8_t strict = 1;    // consolidation: wait for the creep to stop too
+  std::int32_t hold_round = 0;  // consolidation: holds finished so far
+  std::uint8_t strict = 1;      // consolidation: end in holds at constant height
+  std::uint8_t holding = 0;     // consolidation: the caps are fixed, the servo off
   std::uint8_t finished = 0;  // a byte, not a bool: read back from checkpoints
 };
 

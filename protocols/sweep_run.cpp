@@ -1,5 +1,7 @@
 #include "sweep_run.h"
 
+#include "stop_request.h"
+
 #include <array>
 #include <charconv>
 #include <chrono>
@@ -11,6 +13,7 @@
 
 #include "case_run.h"
 #include "hdf5_handles.h"
+#include "stop_request.h"
 
 namespace dem {
 
@@ -50,7 +53,7 @@ PointRecord inspectPoint(const SweepPoint& p, const fs::path& folder) {
     try {
       ResultFile file = readResultFile(result);
       // runCase's resume accepts any finished result; an edited sweep or case must not pass for the old one.
-      if (file.meta.case_text != p.resolved.resolvedToml()) {
+      if (!isSameCase(file.meta.case_text, p.resolved)) {
         r.status = PointStatus::Failed;
         r.message = result.string() +
                     " holds a run of a different case (the sweep or its case file changed since); delete " +
@@ -396,6 +399,12 @@ SweepReport runSweep(const Sweep& sweep, const SweepOptions& o) {
       records.push_back(inspectPoint(p, folder));
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       log << name << ": finished in " << std::lround(s) << " s\n";
+    } catch (const RunStopped& e) {
+      // A stop request ends the whole sweep; the point resumes next time.
+      log << name << ": " << e.what() << '\n';
+      log << "sweep " << sweep.name << ": stopped on request; run the same command again to continue\n";
+      log.flush();
+      throw;
     } catch (const std::exception& e) {
       PointRecord r;
       r.status = PointStatus::Failed;

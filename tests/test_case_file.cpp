@@ -311,6 +311,25 @@ TEST(CaseFile, SetOverridesWinOverTheFile) {
   EXPECT_EQ(s.integer("apparatus.rings"), 14);
 }
 
+// A checkpoint or result written before a key existed still belongs to the
+// case, as long as the key is at its default; a changed value does not.
+TEST(CaseFile, AStoredCaseWithoutANewerDefaultKeyIsTheSameCase) {
+  const Case c = Case::fromText(kTri, "t.toml");
+  const std::string resolved = c.resolvedToml();
+  auto without = [&](const std::string& line) {
+    const std::size_t at = resolved.find("\n" + line + "\n");
+    EXPECT_NE(at, std::string::npos) << line;
+    return resolved.substr(0, at) + resolved.substr(at + line.size() + 1);
+  };
+  EXPECT_TRUE(isSameCase(resolved, c));
+  EXPECT_TRUE(isSameCase(without("tolerance = \"1 %\""), c));  // consolidation.tolerance, at its default
+  EXPECT_FALSE(isSameCase(without("tolerance = \"1 %\""),
+                          Case::fromText(kTri, "t.toml", {"consolidation.tolerance=2 %"})));
+  EXPECT_FALSE(isSameCase(resolved, Case::fromText(kTri, "t.toml", {"material.friction=0.3"})));
+  EXPECT_FALSE(isSameCase(resolved + "[retired]\nkey = 1\n", c));  // a key the table no longer has
+  EXPECT_FALSE(isSameCase("not toml = = =", c));
+}
+
 // ---- round trips
 
 namespace {
@@ -415,7 +434,6 @@ time_step = "auto"
 mass_scale = 4
 [consolidation]
 stress = "100 kPa"
-creep = 1e-6
 [static_shear]
 strain_rate = "0.5 %/s"
 final_strain = "20 %"
@@ -432,7 +450,9 @@ rings = 8
 porosity = 0.4
 [consolidation]
 stress = "100 kPa"
-creep = 1e-5
+hold_drift = 1e-5
+hold_tolerance = "3 %"
+hold_rounds = 3
 [cyclic]
 strain_amplitude = "0.2 %"
 frequency = "0.5 Hz"

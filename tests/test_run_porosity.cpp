@@ -49,7 +49,7 @@ max_inertial_number = 3e-3
 [consolidation]
 stress = "100 kPa"
 unbalanced_ratio = 0.02
-creep = 1e-4
+hold_drift = 1e-3
 
 [cyclic]
 strain_amplitude = "0.1 %"

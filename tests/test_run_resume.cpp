@@ -54,7 +54,7 @@ max_inertial_number = 3e-3
 [consolidation]
 stress = "100 kPa"
 unbalanced_ratio = 0.02
-creep = 1e-4
+hold_drift = 1e-3
 
 [cyclic]
 strain_amplitude = "0.3 %"
@@ -139,6 +139,32 @@ void expectSameResults(const fs::path& a_path, const fs::path& b_path) {
   }
 }
 
+// Starts `dem run` on two threads in the background, sends it `signal` once
+// its log shows two checkpoints inside the cyclic phase (however slow the
+// machine or the sanitizers make it), and waits for it. False if the run
+// ended before that.
+bool signalOnceInShear(const fs::path& case_file, const fs::path& out, const fs::path& log, int signal, int* status) {
+  const pid_t child = fork();
+  if (child < 0) return false;
+  if (child == 0) {
+    const std::string o = out.string(), err = log.string(), cf = case_file.string();
+    freopen(err.c_str(), "w", stderr);
+    freopen("/dev/null", "w", stdout);
+    setenv("OMP_WAIT_POLICY", "PASSIVE", 1);
+    execl(DEM_BINARY, DEM_BINARY, "run", cf.c_str(), "--out", o.c_str(), "--threads", "2", nullptr);
+    _exit(127);
+  }
+  for (;;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (countOf(slurp(log), "checkpoint: shear") >= 2) {
+      kill(child, signal);
+      waitpid(child, status, 0);
+      return true;
+    }
+    if (waitpid(child, status, WNOHANG) == child) return false;  // finished before the signal
+  }
+}
+
 }  // namespace
 
 TEST(RunCase, WritesACompleteResultWithTheResolvedCase) {
@@ -189,30 +215,8 @@ TEST(RunCase, ResumeAfterSigkillGivesTheSameBits) {
 
   // The same case on two threads, killed once it has checkpointed inside the cyclic phase.
   const fs::path log = dir / "killed.txt";
-  const pid_t child = fork();
-  ASSERT_GE(child, 0);
-  if (child == 0) {
-    const std::string out = (dir / "killed").string(), err = log.string(), cf = case_file.string();
-    freopen(err.c_str(), "w", stderr);
-    freopen("/dev/null", "w", stdout);
-    setenv("OMP_WAIT_POLICY", "PASSIVE", 1);
-    execl(DEM_BINARY, DEM_BINARY, "run", cf.c_str(), "--out", out.c_str(), "--threads", "2", nullptr);
-    _exit(127);
-  }
-  // Watch the log until the run has checkpointed twice in the cyclic phase
-  // (however slow the machine or the sanitizers make it), then kill it.
-  bool killed = false, exited = false;
   int status = 0;
-  while (!killed && !exited) {
-    std::this_thread::sleep_for(std::chrono::milliseconds(20));
-    if (countOf(slurp(log), "checkpoint: shear") >= 2) {
-      kill(child, SIGKILL);
-      killed = true;
-    } else {
-      exited = waitpid(child, &status, WNOHANG) == child;  // finished before we could kill it
-    }
-  }
-  if (killed) waitpid(child, &status, 0);
+  const bool killed = signalOnceInShear(case_file, dir / "killed", log, SIGKILL, &status);
   ASSERT_TRUE(killed) << "the run ended before a checkpoint inside the cyclic phase:\n" << slurp(log);
   ASSERT_TRUE(WIFSIGNALED(status));
   EXPECT_FALSE(fs::exists(dir / "killed" / "result.h5")) << "a killed run must not leave a result";
@@ -226,6 +230,32 @@ TEST(RunCase, ResumeAfterSigkillGivesTheSameBits) {
       << slurp(dir / "resumed.txt");
   EXPECT_NE(slurp(dir / "resumed.txt").find("resume: shear"), std::string::npos) << slurp(dir / "resumed.txt");
   expectSameResults(dir / "whole" / "result.h5", dir / "killed" / "result.h5");
+}
+
+// SIGTERM (or Ctrl-C) asks for a checkpoint and a clean exit: nothing since
+// the last checkpoint is lost, and the resumed run is the uninterrupted one.
+TEST(RunCase, SigtermWritesACheckpointAndResumeGivesTheSameBits) {
+  const fs::path dir = scratch("sigterm");
+  const fs::path case_file = writeCase(dir);
+  ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "whole").string(), "--threads", "1"}, dir / "whole.txt"),
+            0)
+      << slurp(dir / "whole.txt");
+  const fs::path log = dir / "stopped.txt";
+  int status = 0;
+  ASSERT_TRUE(signalOnceInShear(case_file, dir / "stopped", log, SIGTERM, &status))
+      << "the run ended before a checkpoint inside the cyclic phase:\n" << slurp(log);
+  ASSERT_TRUE(WIFEXITED(status)) << "the run must exit, not die of the signal";
+  EXPECT_EQ(WEXITSTATUS(status), 130);
+  const std::string text = slurp(log);
+  EXPECT_NE(text.find("stopped on request at step"), std::string::npos) << text;
+  EXPECT_EQ(countOf(text, "stopped on request"), 1u) << "one message: " << text;
+  EXPECT_FALSE(fs::exists(dir / "stopped" / "result.h5")) << "a stopped run must not leave a result";
+  ASSERT_TRUE(fs::exists(dir / "stopped" / "work" / "checkpoint.bin"));
+  ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "stopped").string(), "--threads", "1", "--resume"},
+                   dir / "resumed.txt"),
+            0)
+      << slurp(dir / "resumed.txt");
+  expectSameResults(dir / "whole" / "result.h5", dir / "stopped" / "result.h5");
 }
 
 TEST(RunCase, ResumeRefusesACheckpointOfAnotherCase) {

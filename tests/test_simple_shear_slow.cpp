@@ -59,6 +59,25 @@ TEST(SimpleShearSlow, StaticShearHoldsTheVerticalStress) {
   EXPECT_GT(samples.back().shear_stress, 0.05 * 50e3);  // the caps carry shear
 }
 
+// A strict consolidation ends at rest with the caps fixed: held on for
+// another 20,000 steps the vertical stress hardly moves (within 0.3 %), so a later drop in
+// constant-volume cycling is the cycling's.
+TEST(SimpleShearSlow, StrictConsolidationEndsAtRestWithTheCapsFixed) {
+  NgiSpecimen s = growNgiSpecimen();
+  SimpleShearParams p = quickShear();
+  p.vertical_stress = 100e3;
+  SimpleShearTest test(s.system, s.stack, p);
+  test.consolidate();
+  const double height = s.stack.specimenHeight(s.system);
+  const double sigma_end = test.verticalStress();
+  EXPECT_NEAR(sigma_end, 100e3, p.hold_tolerance * 100e3);
+  for (int k = 0; k < 20000; ++k) s.system.step();  // the caps stay where they are: no servo
+  EXPECT_EQ(s.stack.specimenHeight(s.system), height);
+  // 0.08 % here; a consolidation that stops at the servo's equilibrium (no
+  // hold) drifts by 0.9 % on this specimen.
+  EXPECT_NEAR(test.verticalStress(), sigma_end, 0.003 * sigma_end);
+}
+
 TEST(SimpleShearSlow, CyclicConstantVolumeBuildsPorePressureWithCyclesAndAmplitude) {
   NgiSpecimen s = growNgiSpecimen();
   SimpleShearParams p = quickShear();

@@ -58,7 +58,7 @@ max_inertial_number = 0.05
 [consolidation]
 stress = "100 kPa"
 unbalanced_ratio = 0.02
-creep = 1e-4
+hold_drift = 1e-3
 servo_relaxation = 0.9
 
 [cyclic]
