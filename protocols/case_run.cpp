@@ -364,7 +364,7 @@ void Runner::beginShear() {
 
 void Runner::runLongPhase(bool shear) {
   const Stage stage = shear ? kShear : kConsolidate;
-  progress_.beginPhase(kStageNames[stage], particles());
+  progress_.beginPhase(kStageNames[stage], particles(), state_.steps[stage], shear ? test_->shearProgress() : 0.0);
   const std::uint64_t snapshot_every = static_cast<std::uint64_t>(case_.integer("output.snapshot_every"));
   const std::uint64_t checkpoint_steps = static_cast<std::uint64_t>(case_.integer("output.checkpoint_steps"));
   const double checkpoint_s = case_.number("output.checkpoint_interval");

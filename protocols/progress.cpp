@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <iomanip>
@@ -19,10 +20,13 @@ bool isTerminal(const std::ostream& out) {
 ProgressReporter::ProgressReporter(std::ostream& out, bool interactive, double log_interval_s)
     : out_(out), interactive_(interactive), log_interval_s_(log_interval_s) {}
 
-void ProgressReporter::beginPhase(const std::string& phase, std::uint64_t particles) {
+void ProgressReporter::beginPhase(const std::string& phase, std::uint64_t particles, std::uint64_t steps_done,
+                                  double fraction_done) {
   endPhase();
   phase_ = phase;
   particles_ = particles;
+  steps_at_start_ = steps_done;
+  fraction_at_start_ = std::max(0.0, fraction_done);
   phase_start_ = last_print_ = Clock::now();
   first_update_ = true;
 }
@@ -40,14 +44,15 @@ void ProgressReporter::endPhase() {
 
 std::string ProgressReporter::line(std::uint64_t phase_steps, double fraction, const KeyQuantity& key) const {
   const double elapsed = std::chrono::duration<double>(Clock::now() - phase_start_).count();
-  const double steps_per_s = elapsed > 0.0 ? static_cast<double>(phase_steps) / elapsed : 0.0;
+  const double run_here = phase_steps > steps_at_start_ ? static_cast<double>(phase_steps - steps_at_start_) : 0.0;
+  const double steps_per_s = elapsed > 0.0 ? run_here / elapsed : 0.0;
   std::ostringstream s;
   s << phase_ << ":";
   if (fraction >= 0.0) s << ' ' << std::fixed << std::setprecision(1) << 100.0 * fraction << " %";
   s << " | step " << phase_steps << " | " << std::fixed << std::setprecision(0) << steps_per_s << " steps/s | "
     << std::scientific << std::setprecision(2) << steps_per_s * static_cast<double>(particles_) << " particle-steps/s";
-  if (fraction > 0.0 && fraction < 1.0) {
-    const double eta = elapsed * (1.0 - fraction) / fraction;
+  if (fraction > fraction_at_start_ && fraction < 1.0) {
+    const double eta = elapsed * (1.0 - fraction) / (fraction - fraction_at_start_);
     s << " | ETA " << std::fixed << std::setprecision(0);
     if (eta >= 3600.0)
       s << eta / 3600.0 << " h " << std::fmod(eta, 3600.0) / 60.0 << " min";

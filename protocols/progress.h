@@ -17,7 +17,10 @@ class ProgressReporter {
   ProgressReporter(std::ostream& out, bool interactive, double log_interval_s);
 
   // A phase starts: the line for the previous one is closed.
-  void beginPhase(const std::string& phase, std::uint64_t particles);
+  // A phase resumed from a checkpoint starts with steps and a fraction already
+  // done; rates and the ETA count only what this process runs.
+  void beginPhase(const std::string& phase, std::uint64_t particles, std::uint64_t steps_done = 0,
+                  double fraction_done = 0.0);
   // fraction < 0: unknown (a consolidation runs until equilibrium).
   void update(std::uint64_t phase_steps, double fraction, const KeyQuantity& key, bool force = false);
   // A plain message between progress lines.
@@ -35,6 +38,7 @@ class ProgressReporter {
   std::uint64_t particles_ = 0;
   Clock::time_point phase_start_, last_print_;
   std::uint64_t steps_at_start_ = 0;
+  double fraction_at_start_ = 0.0;
   bool line_open_ = false;
   bool first_update_ = true;
 };

@@ -14,6 +14,7 @@ add_executable(core_tests
 target_link_libraries(core_tests PRIVATE dem_core GTest::gtest_main)
 
 add_executable(protocol_tests
+  test_progress.cpp
   test_simple_shear.cpp
   test_specimen.cpp)
 target_link_libraries(protocol_tests PRIVATE dem_protocols GTest::gtest_main)
