@@ -42,17 +42,18 @@ TEST(SimpleShearSlow, StaticShearHoldsTheVerticalStress) {
   p.vertical_stress = 50e3;
   p.shear_strain_rate = 0.1;  // 1/s: inertial number about 7e-4 with this mass scaling
   p.final_shear_strain = 0.10;
-  p.servo_relaxation = 0.8;  // a stiffer servo: the specimen dilates and slips while it is sheared
+  // A servo correcting the whole error each step: at 0.8 the largest slip
+  // events of so small a specimen took a sampling interval's mean 1.0 % off.
+  p.servo_relaxation = 1.0;
   p.record_every = 1000;
   SimpleShearTest test(s.system, s.stack, p);
   test.consolidate();
   const auto samples = test.shearStatic();
   ASSERT_GT(samples.size(), 10u);
-  // The servo holds sigma_v over every sampling interval (1000 steps) within
-  // 1.5 % (issue 4 asks 1 %: met except in the largest slip events of so small
-  // a specimen, 1.07 % at worst); the instantaneous value within 5 %.
+  // The servo holds sigma_v within 1 % over every sampling interval (1000
+  // steps; 0.3 % at worst here), the instantaneous value within 5 %.
   for (std::size_t k = 1; k < samples.size(); ++k) {
-    EXPECT_NEAR(samples[k].vertical_stress_mean, 50e3, 0.015 * 50e3) << "strain " << samples[k].shear_strain;
+    EXPECT_NEAR(samples[k].vertical_stress_mean, 50e3, 0.01 * 50e3) << "strain " << samples[k].shear_strain;
     EXPECT_NEAR(samples[k].vertical_stress, 50e3, 0.05 * 50e3) << "strain " << samples[k].shear_strain;
   }
   EXPECT_NEAR(samples.back().shear_strain, 0.10, 0.01);
