@@ -535,12 +535,15 @@ bool Case::flag(std::string_view path) const { return at(path).flag; }
 const std::string& Case::text(std::string_view path) const { return at(path).text; }
 const std::vector<double>& Case::list(std::string_view path) const { return at(path).list; }
 
-std::string Case::resolvedToml() const {
+std::string Case::resolvedToml() const { return toml(true); }
+std::string Case::identityToml() const { return toml(false); }
+
+std::string Case::toml(bool with_bookkeeping) const {
   std::ostringstream out;
   std::string_view section;
   for (const KeySpec& k : caseKeys()) {
     const auto it = values_.find(k.path);
-    if (it == values_.end()) continue;
+    if (it == values_.end() || (!with_bookkeeping && isBookkeepingKey(k.path))) continue;
     const std::string_view s = k.path.substr(0, k.path.find('.'));
     if (s != section) {
       out << (section.empty() ? "" : "\n") << "[" << s << "]\n";
@@ -552,10 +555,9 @@ std::string Case::resolvedToml() const {
 }
 
 bool isSameCase(std::string_view stored_resolved, const Case& current) {
-  const std::string now = current.resolvedToml();
-  if (stored_resolved == now) return true;
+  if (stored_resolved == current.resolvedToml()) return true;
   try {
-    return Case::fromText(stored_resolved, "stored case").resolvedToml() == now;
+    return Case::fromText(stored_resolved, "stored case").identityToml() == current.identityToml();
   } catch (const CaseError&) {
     return false;
   }

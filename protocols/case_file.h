@@ -55,9 +55,12 @@ class Case {
   // `dem check` prints and what a results file stores. Reading it back gives
   // the same case.
   std::string resolvedToml() const;
+  // resolvedToml() without the bookkeeping keys: what makes two runs the same run.
+  std::string identityToml() const;
 
  private:
   const CaseValue& at(std::string_view path) const;
+  std::string toml(bool with_bookkeeping) const;
   void applyDefaults();
   void checkConsistency() const;
 
@@ -68,7 +71,8 @@ class Case {
 // Whether a resolved case stored earlier (in a checkpoint or a results file)
 // is `current`. The stored text is read back against today's key table, so a
 // key added since, at its default, does not make an old run a different case;
-// a changed value, or a key that no longer exists, does.
+// neither does a bookkeeping key (isBookkeepingKey); a changed value of any
+// other key, or a key that no longer exists, does.
 bool isSameCase(std::string_view stored_resolved, const Case& current);
 
 // A case's value re-read from text as a user would write it (for sweeps).

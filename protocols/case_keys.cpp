@@ -123,7 +123,7 @@ const KeySpec kKeys[] = {
     {"consolidation.servo_relaxation", Quantity, D::Dimensionless, "0.5", kAllTests, 0, 1, true, false, "",
      "Servo gain: share of the stress error a wall corrects per step."},
     {"consolidation.max_steps", Integer, D::Dimensionless, "1000000", kAllTests, 1, 1e15, false, false, "",
-     "A consolidation that has not converged after this many steps stops the run."},
+     "A consolidation that has not converged after this many steps stops the run (may be raised on --resume)."},
 
     // --- [loading]
     {"loading.locked_fraction", Quantity, D::Fraction, "50 %", kAllTests, 0, 1, false, false, "",
@@ -161,16 +161,21 @@ const KeySpec kKeys[] = {
     {"output.snapshot_contacts", Boolean, D::Dimensionless, "true", kAllTests, -kBig, kBig, false, false, "",
      "Include contact forces in the snapshots."},
     {"output.checkpoint_steps", Integer, D::Dimensionless, "200000", kAllTests, 0, 1e15, false, false, "",
-     "Steps between checkpoints (0: by time only)."},
+     "Steps between checkpoints (0: by time only; may change on --resume)."},
     {"output.checkpoint_interval", Quantity, D::Time, "10 min", kAllTests, 0, kBig, true, false, "",
-     "Wall-clock time between checkpoints; a killed run loses at most this much."},
+     "Wall-clock time between checkpoints; a killed run loses at most this much (may change on --resume)."},
     {"output.log_interval", Quantity, D::Time, "5 s", kAllTests, 0, kBig, true, false, "",
-     "Wall-clock time between progress lines when the output is not a terminal."},
+     "Wall-clock time between progress lines when the output is not a terminal (may change on --resume)."},
 };
 
 }  // namespace
 
 std::span<const KeySpec> caseKeys() { return kKeys; }
+
+bool isBookkeepingKey(std::string_view path) {
+  return path == "consolidation.max_steps" || path == "output.checkpoint_steps" ||
+         path == "output.checkpoint_interval" || path == "output.log_interval";
+}
 
 const KeySpec* findKey(std::string_view path) {
   for (const KeySpec& k : kKeys)

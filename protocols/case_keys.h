@@ -48,6 +48,11 @@ struct KeySpec {
 };
 
 std::span<const KeySpec> caseKeys();
+
+// Keys that cannot change what a finished run holds, only whether or how
+// often it stops or reports (step limits, checkpoint and log intervals): a
+// run may be resumed with other values of them.
+bool isBookkeepingKey(std::string_view path);
 const KeySpec* findKey(std::string_view path);
 
 // The value of lab test names as written in case.test.

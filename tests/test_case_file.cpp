@@ -327,6 +327,9 @@ TEST(CaseFile, AStoredCaseWithoutANewerDefaultKeyIsTheSameCase) {
                           Case::fromText(kTri, "t.toml", {"consolidation.tolerance=2 %"})));
   EXPECT_FALSE(isSameCase(resolved, Case::fromText(kTri, "t.toml", {"material.friction=0.3"})));
   EXPECT_FALSE(isSameCase(resolved + "[retired]\nkey = 1\n", c));  // a key the table no longer has
+  // A step limit or checkpoint interval may change between a run and its resume.
+  EXPECT_TRUE(isSameCase(resolved, Case::fromText(kTri, "t.toml", {"consolidation.max_steps=3000000"})));
+  EXPECT_TRUE(isSameCase(resolved, Case::fromText(kTri, "t.toml", {"output.checkpoint_interval=60 s"})));
   EXPECT_FALSE(isSameCase("not toml = = =", c));
 }
 

@@ -270,10 +270,18 @@ TEST(RunCase, ResumeRefusesACheckpointOfAnotherCase) {
       0);
   ASSERT_TRUE(fs::exists(dir / "out" / "work" / "checkpoint.bin")) << slurp(log);
   EXPECT_NE(runDem({"run", case_file.string(), "--out", (dir / "out").string(), "--resume", "--set",
-                    "consolidation.max_steps=2000"},
+                    "consolidation.max_steps=1000", "--set", "material.friction=0.45"},
                    dir / "second.txt"),
             0);
   EXPECT_NE(slurp(dir / "second.txt").find("different case"), std::string::npos) << slurp(dir / "second.txt");
+  // A step limit is bookkeeping, not the case: raised, the run continues to its result.
+  EXPECT_EQ(runDem({"run", case_file.string(), "--out", (dir / "out").string(), "--resume", "--set",
+                    "consolidation.max_steps=1000000"},
+                   dir / "third.txt"),
+            0)
+      << slurp(dir / "third.txt");
+  EXPECT_NE(slurp(dir / "third.txt").find("resume: consolidate"), std::string::npos) << slurp(dir / "third.txt");
+  EXPECT_TRUE(isCompleteResult(dir / "out" / "result.h5"));
 }
 
 TEST(RunCase, BlowUpStopsWithStepParticleCauseAndADiagnosticSnapshot) {
