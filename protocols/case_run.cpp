@@ -48,11 +48,17 @@ struct PreparationRow {
   double fabric[6] = {0, 0, 0, 0, 0, 0};  // xx, yy, zz, xy, xz, yz, -
 };
 
+// Which consolidation is running. Between deletion rounds equilibrium is
+// relaxed (specimen.round_unbalanced_ratio): only the porosity is measured
+// there. The last one goes on to consolidation.unbalanced_ratio, and before
+// constant-volume cycling ends in holds at fixed height.
+enum ConsolidationKind : std::int32_t { kRound = 0, kFinalWithHold = 1, kFinal = 2 };
+
 // What the runner remembers between chunks (saved in checkpoints as it is).
 struct RunnerState {
   std::int32_t stage = kGenerate;
   std::int32_t loosen_rounds = 0;
-  std::int32_t strict_consolidation = 0;  // the present consolidation is the last one before shear
+  std::int32_t strict_consolidation = 0;  // the present consolidation: a ConsolidationKind
   std::int32_t pad = 0;
   std::uint64_t snapshots = 0;
   std::uint64_t particles_generated = 0;
@@ -161,6 +167,9 @@ class Runner {
 
   void generate();
   void beginConsolidation();
+  void beginConsolidation(std::int32_t kind);
+  void beginFinalConsolidation();
+  void applyEquilibriumRatio();
   void consolidationFinished();
   void beginShear();
   void runLongPhase(bool shear);
@@ -256,11 +265,29 @@ void Runner::generate() {
 
 void Runner::beginConsolidation() {
   if (!test_) test_ = makeLabTest(case_, system_, apparatus_);
-  // Without porosity control the first consolidation is the last one; only
-  // constant-volume cycling needs it strict (ending in holds at fixed height).
-  state_.strict_consolidation =
-      case_.text("specimen.porosity_control") == "none" && case_.test() == kCyclicSimpleShear;
-  test_->beginConsolidation(state_.strict_consolidation != 0);
+  // Without porosity control the first consolidation is the last one.
+  if (case_.text("specimen.porosity_control") == "none")
+    beginFinalConsolidation();
+  else
+    beginConsolidation(kRound);
+}
+
+void Runner::beginConsolidation(std::int32_t kind) {
+  state_.strict_consolidation = kind;
+  test_->beginConsolidation(kind == kFinalWithHold);
+  applyEquilibriumRatio();
+}
+
+void Runner::beginFinalConsolidation() {
+  // Only constant-volume cycling needs the specimen at rest with its caps fixed
+  // (they stay fixed from the first cycle); the other tests keep the servo on.
+  beginConsolidation(case_.test() == kCyclicSimpleShear ? kFinalWithHold : kFinal);
+}
+
+void Runner::applyEquilibriumRatio() {
+  const double full = case_.number("consolidation.unbalanced_ratio");
+  test_->setEquilibriumRatio(
+      state_.strict_consolidation == kRound ? std::max(full, case_.number("specimen.round_unbalanced_ratio")) : full);
 }
 
 // Consolidation ended: correct the porosity, loosen by deletion, or go on to shear.
@@ -289,7 +316,8 @@ void Runner::consolidationFinished() {
 
   const double tol = case_.number("specimen.porosity_tolerance");
   const double target = case_.number("specimen.porosity");
-  if (case_.text("specimen.porosity_control") == "deletion") {
+  // The porosity is corrected after the rounds; a final consolidation only reports it.
+  if (case_.text("specimen.porosity_control") == "deletion" && state_.strict_consolidation == kRound) {
     if (r.porosity > target + tol) {
       std::ostringstream m;
       m << "the consolidated specimen (porosity " << r.porosity << ") is looser than the target " << target
@@ -327,17 +355,16 @@ void Runner::consolidationFinished() {
         << state_.loosen_rounds << ")";
       progress_.note(s.str());
       system_.updateNeighbours();
-      state_.strict_consolidation = 0;
-      test_->beginConsolidation(false);
+      beginConsolidation(kRound);
       return;
     }
   }
-  // Only constant-volume cycling needs a specimen at rest with its caps fixed
-  // (they stay fixed from the first cycle); the other tests keep the servo on.
-  if (!state_.strict_consolidation && case_.test() == kCyclicSimpleShear) {
-    progress_.note("consolidate: porosity on target; holding the height until sigma_v stops relaxing");
-    state_.strict_consolidation = 1;
-    test_->beginConsolidation(true);
+  if (state_.strict_consolidation == kRound) {
+    progress_.note(case_.test() == kCyclicSimpleShear
+                       ? "consolidate: porosity on target; to full equilibrium, then holding the height until "
+                         "sigma_v stops relaxing"
+                       : "consolidate: porosity on target; to full equilibrium");
+    beginFinalConsolidation();
     return;
   }
   snapshot("consolidate");
@@ -446,6 +473,7 @@ void Runner::loadCheckpoint() {
     if (r.readBool("has_test")) {
       test_ = makeLabTest(case_, system_, apparatus_);
       test_->loadState(r);
+      if (state_.stage == kConsolidate) applyEquilibriumRatio();
     }
     r.finish();
   } catch (const StateError& e) {

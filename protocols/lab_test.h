@@ -33,6 +33,10 @@ class LabTest {
   // (the state shear starts from); a preliminary one, between deletions, does not.
   virtual void beginConsolidation(bool strict = true) = 0;
   virtual bool advanceConsolidation(std::uint64_t max_steps) = 0;
+  // The unbalanced-force ratio that counts as equilibrium from now on (the
+  // runner relaxes it between deletion rounds). Not part of the saved state:
+  // the runner sets it again after loading a checkpoint.
+  virtual void setEquilibriumRatio(double unbalanced_ratio) = 0;
   // Shear (or cycling): begin() locks rotations and records the first sample.
   virtual void beginShear() = 0;
   virtual bool advanceShear(std::uint64_t max_steps) = 0;

@@ -101,6 +101,7 @@ class SimpleShearTest : public LabTest {
   // The phases in chunks (the case runner).
   void beginConsolidation(bool strict = true) override;
   bool advanceConsolidation(std::uint64_t max_steps) override;
+  void setEquilibriumRatio(double unbalanced_ratio) override { params_.consolidation_unbalanced = unbalanced_ratio; }
   void beginShear() override;
   bool advanceShear(std::uint64_t max_steps) override;
   double shearProgress() const override;

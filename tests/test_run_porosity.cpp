@@ -38,6 +38,7 @@ porosity = 0.44
 generation_porosity = 0.42
 porosity_control = "deletion"
 porosity_rounds = 8
+round_unbalanced_ratio = 0.05
 growth_friction = 0
 consolidation_friction = 0.05
 growth_stages = 10
