@@ -381,6 +381,7 @@ porosity_tolerance = "0.5 %"
 porosity_control = "none"
 porosity_region = "interior"
 porosity_rounds = 6
+round_unbalanced_ratio = 0.03
 generation_porosity = 0.36
 growth_friction = 0.2
 consolidation_friction = 0.1
