@@ -75,7 +75,7 @@ const KeySpec kKeys[] = {
     {"specimen.round_unbalanced_ratio", Quantity, D::Dimensionless, "1e-2", kAllTests, 0, 1, true, false, "",
      "Unbalanced-force ratio that ends a consolidation between deletion rounds, where only the porosity is "
      "measured (never stricter than consolidation.unbalanced_ratio); the last consolidation goes on to "
-     "consolidation.unbalanced_ratio."},
+     "consolidation.unbalanced_ratio (before cycling, in the holds at fixed height)."},
     {"specimen.porosity_rounds", Integer, D::Dimensionless, "4", kAllTests, 1, 100, false, false, "",
      "Deletion and reconsolidation rounds allowed to meet the target."},
     {"specimen.generation_porosity", Quantity, D::Fraction, "auto", kAllTests, 0.2, 0.9, false, true, "",

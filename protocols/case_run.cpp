@@ -50,8 +50,8 @@ struct PreparationRow {
 
 // Which consolidation is running. Between deletion rounds equilibrium is
 // relaxed (specimen.round_unbalanced_ratio): only the porosity is measured
-// there. The last one goes on to consolidation.unbalanced_ratio, and before
-// constant-volume cycling ends in holds at fixed height.
+// there. The last one goes on to consolidation.unbalanced_ratio, or before
+// constant-volume cycling ends in holds at fixed height that do.
 enum ConsolidationKind : std::int32_t { kRound = 0, kFinalWithHold = 1, kFinal = 2 };
 
 // What the runner remembers between chunks (saved in checkpoints as it is).
@@ -285,9 +285,12 @@ void Runner::beginFinalConsolidation() {
 }
 
 void Runner::applyEquilibriumRatio() {
+  // Before cycling, the holds at fixed height bring the specimen to rest (to
+  // the full ratio); the servo before them only has to reach the stress.
   const double full = case_.number("consolidation.unbalanced_ratio");
-  test_->setEquilibriumRatio(
-      state_.strict_consolidation == kRound ? std::max(full, case_.number("specimen.round_unbalanced_ratio")) : full);
+  test_->setEquilibriumRatio(state_.strict_consolidation == kFinal
+                                 ? full
+                                 : std::max(full, case_.number("specimen.round_unbalanced_ratio")));
 }
 
 // Consolidation ended: correct the porosity, loosen by deletion, or go on to shear.

@@ -157,6 +157,7 @@ std::unique_ptr<LabTest> makeLabTest(const Case& c, System& system, const CaseAp
   p.consolidation_tolerance = c.number("consolidation.tolerance");
   p.consolidation_unbalanced = c.number("consolidation.unbalanced_ratio");
   if (c.test() == kCyclicSimpleShear) {
+    p.hold_unbalanced = c.number("consolidation.unbalanced_ratio");
     p.hold_drift = c.number("consolidation.hold_drift");
     p.hold_tolerance = c.number("consolidation.hold_tolerance");
     p.hold_rounds = static_cast<int>(c.integer("consolidation.hold_rounds"));

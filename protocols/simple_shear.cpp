@@ -133,7 +133,7 @@ bool SimpleShearTest::advanceConsolidation(std::uint64_t max_steps) {
     const double mean = state_.stress_sum / static_cast<double>(kCheckEvery);
     const bool first_window = state_.stress_window_mean == 0.0;
     const bool settled = !first_window && std::abs(mean - state_.stress_window_mean) < params_.hold_drift * target &&
-                         unbalancedForceRatio(system_) < params_.consolidation_unbalanced;
+                         unbalancedForceRatio(system_) < params_.hold_unbalanced;
     state_.stress_sum = 0.0;
     state_.stress_window_mean = mean;
     if (!settled) continue;

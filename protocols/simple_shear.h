@@ -30,6 +30,7 @@ struct SimpleShearParams {
   // strict consolidation therefore ends in holds at constant height, each
   // until sigma_v stops relaxing, with the servo in between while the held
   // stress is off the target by more than hold_tolerance.
+  double hold_unbalanced = 1e-3;  // unbalanced-force ratio accepted at the end of a hold, -
   double hold_drift = 1e-4;      // change of the 1000-step mean of sigma_v accepted, relative to the target, -
   double hold_tolerance = 0.02;  // held sigma_v accepted, relative to the target, -
   int hold_rounds = 4;           // holds at most; the last one is accepted as it is
