@@ -35,7 +35,7 @@ enum Stage : std::int32_t { kGenerate = 0, kConsolidate = 1, kShear = 2, kFinish
 const char* const kStageNames[] = {"generate", "consolidate", "shear", "finished"};
 
 // One consolidation of the preparation: after generation, after a deletion,
-// or the settling one before shear.
+// or the final one before shear.
 struct PreparationRow {
   double round = 0;                       // 0, 1, 2 ...
   double deletion = 0;                    // 1 when the round followed a deletion
@@ -308,6 +308,9 @@ void Runner::consolidationFinished() {
   row.particles = static_cast<double>(r.particles);
   row.porosity = r.porosity;
   row.porosity_container = porosity_container;
+  double earlier_steps = 0.0;
+  for (const PreparationRow& p : preparation_) earlier_steps += p.steps;
+  row.steps = static_cast<double>(state_.steps[kConsolidate]) - earlier_steps;
   row.mean_stress = r.mean_stress;
   row.coordination = r.mechanical_coordination;
   const int fabric_index[6][2] = {{0, 0}, {1, 1}, {2, 2}, {0, 1}, {0, 2}, {1, 2}};
@@ -517,10 +520,11 @@ fs::path Runner::finish() {
               {"porosity", "-", {}},
               {"mean_stress", "Pa", {}},
               {"coordination", "-", {}},
-              {"porosity_container", "-", {}}}};
+              {"porosity_container", "-", {}},
+              {"steps", "-", {}}}};
   for (const PreparationRow& row : preparation_) {
-    const double values[] = {row.round,       row.deletion,     row.particles,         row.porosity,
-                             row.mean_stress, row.coordination, row.porosity_container};
+    const double values[] = {row.round,       row.deletion,     row.particles,          row.porosity,
+                             row.mean_stress, row.coordination, row.porosity_container, row.steps};
     for (std::size_t c = 0; c < prep.columns.size(); ++c) prep.columns[c].values.push_back(values[c]);
   }
   tables.push_back(prep);

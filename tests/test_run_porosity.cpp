@@ -82,9 +82,24 @@ TEST(RunPorosity, DeletionMeetsTheTargetAtTheConsolidationStress) {
   EXPECT_NEAR(summaryValue(r, "porosity"), 0.44, 0.002) << log.str();
   EXPECT_GT(summaryValue(r, "particles_deleted"), 0.0) << "the dense specimen needs loosening";
   EXPECT_LT(summaryValue(r, "porosity_generated"), 0.44 - 0.01);
-  // The preparation table records each consolidation: the first, one per deletion, the settling one.
-  for (const Table& t : r.tables)
-    if (t.name == "preparation") EXPECT_GE(t.columns.front().values.size(), 3u);
+  // The preparation table records each consolidation: the first, one per
+  // deletion, the final one; their steps add up to the consolidation's.
+  bool found = false;
+  for (const Table& t : r.tables) {
+    if (t.name != "preparation") continue;
+    found = true;
+    EXPECT_GE(t.columns.front().values.size(), 3u);
+    for (const Column& c : t.columns) {
+      if (c.name != "steps") continue;
+      double total = 0.0;
+      for (double v : c.values) {
+        EXPECT_GT(v, 0.0);
+        total += v;
+      }
+      EXPECT_EQ(total, summaryValue(r, "steps_consolidation"));
+    }
+  }
+  EXPECT_TRUE(found);
 }
 
 // Every quick case in cases/quick/ runs to a complete result that reports the
