@@ -59,6 +59,19 @@ void refuseImpossibleTimeStep(const Case& c, const std::string& file) {
   throw CaseError(m.str());
 }
 
+// Without --out a run goes to out/<case.name>: only a name that is one plain
+// folder name may choose it.
+std::filesystem::path defaultOutFolder(const Case& c) {
+  const std::string& name = c.name();
+  const bool plain = !name.empty() && name != "." && name != ".." && name.find('/') == std::string::npos &&
+                     name.find('\\') == std::string::npos;
+  if (!plain)
+    throw CaseError("case.name \"" + name +
+                    "\" cannot name the default output folder out/<case.name> (it must be one folder name: not "
+                    "empty, '.' or '..', no '/' or '\\'); give --out DIR");
+  return std::filesystem::path("out") / name;
+}
+
 }  // namespace
 
 void addRunCommands(CLI::App& app) {
@@ -76,7 +89,7 @@ void addRunCommands(CLI::App& app) {
     const Case c = Case::fromFile(args->case_file, args->set);
     refuseImpossibleTimeStep(c, args->case_file);
     RunOptions o;
-    o.out_dir = args->out.empty() ? std::filesystem::path("out") / c.name() : std::filesystem::path(args->out);
+    o.out_dir = args->out.empty() ? defaultOutFolder(c) : std::filesystem::path(args->out);
     o.threads = args->threads;
     o.resume = args->resume;
     o.force = args->force;

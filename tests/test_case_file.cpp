@@ -684,6 +684,16 @@ TEST(Cli, RunRefusesABadCaseBeforeMakingTheFolder) {
   EXPECT_FALSE(fs::exists(dir / "run"));
 }
 
+TEST(Cli, RunRefusesACaseNameThatIsNotAFolderNameWithoutOut) {
+  const fs::path dir = testDir();
+  for (const char* name : {"../escape", "a/b", ".."}) {  // empty: refused by the case parser
+    expectOneErrorLine(runDem(dir, "run " + kTiny + " --set 'case.name=\"" + std::string(name) + "\"'"),
+                       {"case.name", "--out"});
+  }
+  EXPECT_FALSE(fs::exists(dir / "out"));
+  EXPECT_FALSE(fs::exists(dir.parent_path() / "escape"));
+}
+
 // cases/README.md's key reference is what `dem keys --markdown` prints
 // (scripts/update-case-docs rewrites it).
 TEST(CaseDocs, ReadmeKeyReferenceIsCurrent) {
