@@ -322,14 +322,18 @@ void Runner::consolidationFinished() {
 
   const double tol = case_.number("specimen.porosity_tolerance");
   const double target = case_.number("specimen.porosity");
-  // The porosity is corrected after the rounds; a final consolidation only reports it.
-  if (case_.text("specimen.porosity_control") == "deletion" && state_.strict_consolidation == kRound) {
-    if (r.porosity > target + tol) {
+  const bool round = state_.strict_consolidation == kRound;
+  if (case_.text("specimen.porosity_control") == "deletion") {
+    // Too loose at a round's relaxed equilibrium: the final consolidation still
+    // compacts it a little; too loose after that, nothing can help.
+    if (r.porosity > target + tol && !round) {
       std::ostringstream m;
       m << "the consolidated specimen (porosity " << r.porosity << ") is looser than the target " << target
-        << " and deletion can only loosen it; lower specimen.generation_porosity or specimen.growth_friction";
+        << " and deletion can only loosen it; lower specimen.consolidation_friction (or "
+           "specimen.generation_porosity, specimen.growth_friction)";
       throw RunError(m.str());
     }
+    // Too dense, after a round or after the final consolidation's creep: delete.
     if (r.porosity < target - tol) {
       if (state_.loosen_rounds >= case_.integer("specimen.porosity_rounds")) {
         std::ostringstream m;
@@ -365,11 +369,13 @@ void Runner::consolidationFinished() {
       return;
     }
   }
-  if (state_.strict_consolidation == kRound) {
-    progress_.note(case_.test() == kCyclicSimpleShear
-                       ? "consolidate: porosity on target; to full equilibrium, then holding the height until "
-                         "sigma_v stops relaxing"
-                       : "consolidate: porosity on target; to full equilibrium");
+  if (round) {
+    const std::string where = r.porosity > target + tol ? "porosity above the target at a relaxed equilibrium"
+                                                        : "porosity on target";
+    progress_.note("consolidate: " + where +
+                   (case_.test() == kCyclicSimpleShear
+                        ? "; to full equilibrium, then holding the height until sigma_v stops relaxing"
+                        : "; to full equilibrium"));
     beginFinalConsolidation();
     return;
   }
