@@ -14,6 +14,7 @@ add_library(dem_protocols
   case_file.cpp
   case_keys.cpp
   case_run.cpp
+  specimen_store.cpp
   case_setup.cpp
   loading_rate.cpp
   packing_file.cpp

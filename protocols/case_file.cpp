@@ -535,15 +535,19 @@ bool Case::flag(std::string_view path) const { return at(path).flag; }
 const std::string& Case::text(std::string_view path) const { return at(path).text; }
 const std::vector<double>& Case::list(std::string_view path) const { return at(path).list; }
 
-std::string Case::resolvedToml() const { return toml(true); }
-std::string Case::identityToml() const { return toml(false); }
+std::string Case::resolvedToml() const { return toml(nullptr); }
+std::string Case::identityToml() const { return toml(isBookkeepingKey); }
 
-std::string Case::toml(bool with_bookkeeping) const {
+std::string Case::preparationToml() const {
+  return toml([](std::string_view path) { return isBookkeepingKey(path) || isShearOnlyKey(path); });
+}
+
+std::string Case::toml(bool (*leave_out)(std::string_view path)) const {
   std::ostringstream out;
   std::string_view section;
   for (const KeySpec& k : caseKeys()) {
     const auto it = values_.find(k.path);
-    if (it == values_.end() || (!with_bookkeeping && isBookkeepingKey(k.path))) continue;
+    if (it == values_.end() || (leave_out && leave_out(k.path))) continue;
     const std::string_view s = k.path.substr(0, k.path.find('.'));
     if (s != section) {
       out << (section.empty() ? "" : "\n") << "[" << s << "]\n";

@@ -57,10 +57,13 @@ class Case {
   std::string resolvedToml() const;
   // resolvedToml() without the bookkeeping keys: what makes two runs the same run.
   std::string identityToml() const;
+  // identityToml() without the shear-only keys (isShearOnlyKey): what makes
+  // two runs start their shear from the same specimen.
+  std::string preparationToml() const;
 
  private:
   const CaseValue& at(std::string_view path) const;
-  std::string toml(bool with_bookkeeping) const;
+  std::string toml(bool (*leave_out)(std::string_view path)) const;
   void applyDefaults();
   void checkConsistency() const;
 

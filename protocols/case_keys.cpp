@@ -181,6 +181,12 @@ bool isBookkeepingKey(std::string_view path) {
          path == "output.checkpoint_interval" || path == "output.log_interval";
 }
 
+bool isShearOnlyKey(std::string_view path) {
+  const std::string_view section = path.substr(0, path.find('.'));
+  return section == "loading" || section == "triaxial" || section == "static_shear" || section == "cyclic" ||
+         path == "case.name" || path == "numerics.max_inertial_number" || path == "output.snapshot_every";
+}
+
 const KeySpec* findKey(std::string_view path) {
   for (const KeySpec& k : kKeys)
     if (k.path == path) return &k;

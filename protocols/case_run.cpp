@@ -21,6 +21,7 @@
 #include "measurements.h"
 #include "progress.h"
 #include "results_file.h"
+#include "specimen_store.h"
 #include "state_stream.h"
 #include "stop_request.h"
 #include "system_state.h"
@@ -59,7 +60,7 @@ struct RunnerState {
   std::int32_t stage = kGenerate;
   std::int32_t loosen_rounds = 0;
   std::int32_t strict_consolidation = 0;  // the present consolidation: a ConsolidationKind
-  std::int32_t pad = 0;
+  std::int32_t specimen_shared = 0;  // 1: generation and consolidation come from the specimen store
   std::uint64_t snapshots = 0;
   std::uint64_t particles_generated = 0;
   std::uint64_t particles_deleted = 0;
@@ -173,8 +174,12 @@ class Runner {
   void consolidationFinished();
   void beginShear();
   void runLongPhase(bool shear);
+  std::string stateBytes() const;
+  void readState(std::istream& in, const fs::path& path, bool specimen);
   void checkpoint();
   void loadCheckpoint();
+  bool startFromStoredSpecimen();
+  void storePreparedSpecimen();
   void snapshot(const std::string& phase);
   void checkHealth();
   void ensureStableStep();
@@ -381,6 +386,7 @@ void Runner::consolidationFinished() {
   }
   snapshot("consolidate");
   state_.stage = kShear;
+  storePreparedSpecimen();
   beginShear();
 }
 
@@ -450,7 +456,7 @@ void Runner::runLongPhase(bool shear) {
   checkpoint();
 }
 
-void Runner::checkpoint() {
+std::string Runner::stateBytes() const {
   std::ostringstream bytes(std::ios::binary);
   StateWriter w(bytes);
   w.writeString("case", case_.resolvedToml());
@@ -460,7 +466,11 @@ void Runner::checkpoint() {
   w.writeBool("has_test", test_ != nullptr);
   if (test_) test_->saveState(w);
   w.finish();
-  writeFileAtomically(checkpointPath(options_.out_dir), bytes.str());
+  return bytes.str();
+}
+
+void Runner::checkpoint() {
+  writeFileAtomically(checkpointPath(options_.out_dir), stateBytes());
   last_checkpoint_ = std::chrono::steady_clock::now();
   last_checkpoint_step_ = system_.stepCount();
   std::ostringstream s;
@@ -469,16 +479,20 @@ void Runner::checkpoint() {
   progress_.note(s.str());
 }
 
-void Runner::loadCheckpoint() {
-  const fs::path path = checkpointPath(options_.out_dir);
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw RunError("cannot read the checkpoint " + path.string());
+// A checkpoint of this case's run, or (specimen) a stored specimen of a case
+// with the same preparation.
+void Runner::readState(std::istream& in, const fs::path& path, bool specimen) {
   try {
     StateReader r(in, StateReader::remainingBytes(in));
-    if (!isSameCase(r.readString("case"), case_))
+    const std::string stored = r.readString("case");
+    if (specimen) {
+      if (Case::fromText(stored, "stored specimen").preparationToml() != case_.preparationToml())
+        throw RunError("the stored specimen " + path.string() + " was prepared by a different case");
+    } else if (!isSameCase(stored, case_)) {
       throw RunError("the checkpoint in " + options_.out_dir.string() +
                      " belongs to a different case (the resolved case differs); resume with the case and --set "
                      "values it started with, or start over with --force");
+    }
     state_ = r.read<RunnerState>("runner");
     r.readVector("preparation", preparation_);
     loadSystemState(system_, r);
@@ -489,8 +503,20 @@ void Runner::loadCheckpoint() {
     }
     r.finish();
   } catch (const StateError& e) {
-    throw RunError("the checkpoint " + path.string() + " cannot be used: " + e.what() + "; start over with --force");
+    throw RunError((specimen ? "the stored specimen " : "the checkpoint ") + path.string() +
+                   " cannot be used: " + e.what() +
+                   (specimen ? "; delete its folder" : "; start over with --force"));
+  } catch (const CaseError& e) {
+    throw RunError("the stored specimen " + path.string() + " holds a case this build cannot read (" + e.what() +
+                   "); delete its folder");
   }
+}
+
+void Runner::loadCheckpoint() {
+  const fs::path path = checkpointPath(options_.out_dir);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw RunError("cannot read the checkpoint " + path.string());
+  readState(in, path, false);
   // Snapshots written after the checkpoint belong to work that is redone.
   for (std::uint64_t k = state_.snapshots;; ++k) {
     if (!fs::exists(snapshotFile(k))) break;
@@ -500,6 +526,42 @@ void Runner::loadCheckpoint() {
   std::ostringstream s;
   s << "resume: " << kStageNames[state_.stage] << " from step " << system_.stepCount();
   progress_.note(s.str());
+}
+
+// A run whose preparation is in the store starts its shear from there: the
+// same bits it would have reached itself (tested), without the hours.
+bool Runner::startFromStoredSpecimen() {
+  if (options_.specimen_store.empty()) return false;
+  const std::optional<StoredSpecimen> stored = findStoredSpecimen(options_.specimen_store, case_);
+  if (!stored) return false;
+  std::istringstream in(stored->state, std::ios::binary);
+  readState(in, stored->folder, true);
+  if (state_.stage != kShear || stored->snapshots.size() != state_.snapshots)
+    throw RunError("the stored specimen " + stored->folder.string() +
+                   " is not a consolidated specimen with its snapshots; delete its folder");
+  for (std::size_t k = 0; k < stored->snapshots.size(); ++k) fs::copy_file(stored->snapshots[k], snapshotFile(k), fs::copy_options::overwrite_existing);
+  state_.specimen_shared = 1;
+  state_.started_unix = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
+  std::ostringstream s;
+  s << "specimen: " << static_cast<std::uint64_t>(preparation_.back().particles) << " spheres at porosity "
+    << preparation_.back().porosity << ", prepared by a run with the same preparation, from "
+    << stored->folder.string();
+  progress_.note(s.str());
+  beginShear();
+  return true;
+}
+
+void Runner::storePreparedSpecimen() {
+  if (options_.specimen_store.empty() || state_.specimen_shared) return;
+  std::vector<fs::path> snapshots;
+  for (std::uint64_t k = 0; k < state_.snapshots; ++k) snapshots.push_back(snapshotFile(k));
+  // Storing only saves later runs time: a failure does not stop this one.
+  try {
+    const fs::path folder = storeSpecimen(options_.specimen_store, case_, stateBytes(), snapshots);
+    progress_.note("specimen: kept for runs with the same preparation in " + folder.string());
+  } catch (const std::exception& e) {
+    progress_.note(std::string("specimen: not kept (") + e.what() + ")");
+  }
 }
 
 fs::path Runner::finish() {
@@ -512,6 +574,7 @@ fs::path Runner::finish() {
                      {"git_commit", gitCommit()},
                      {"build", buildDescription()},
                      {"threads", std::to_string(omp_get_max_threads())},
+                     {"specimen_key", preparationKey(case_)},
                      {"started_utc", utcText(state_.started_unix)},
                      {"finished_utc", utcText(now)}};
   meta.case_text = case_.resolvedToml();
@@ -565,6 +628,9 @@ fs::path Runner::finish() {
   }
   particle_steps = static_cast<double>(state_.steps[kShear]) * consolidated.particles;
   add("wall_s", wall, "s");
+  // A shared specimen's preparation was paid for by the run that stored it.
+  add("specimen_shared", state_.specimen_shared, "-");
+  add("wall_s_run", state_.specimen_shared ? state_.wall_s[kShear] : wall, "s");
   add("shear_particle_steps_per_s", state_.wall_s[kShear] > 0 ? particle_steps / state_.wall_s[kShear] : 0.0, "1/s");
 
   std::vector<fs::path> snapshots;
@@ -583,6 +649,8 @@ fs::path Runner::run() {
   fs::create_directories(work() / "snapshots");
   if (options_.resume && fs::exists(checkpointPath(options_.out_dir))) {
     loadCheckpoint();
+  } else if (startFromStoredSpecimen()) {
+    checkpoint();
   } else {
     state_.started_unix = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
     generate();

@@ -31,6 +31,9 @@ struct RunOptions {
   bool force = false;           // discard whatever the folder holds and start over
   std::ostream* log = nullptr;  // progress and notes (nullptr: standard error)
   bool interactive = false;     // rewrite one progress line (a terminal)
+  // Prepared specimens shared with runs of the same preparation
+  // (specimen_store.h); empty: each run prepares its own.
+  std::filesystem::path specimen_store;
 };
 
 struct RunOutcome {

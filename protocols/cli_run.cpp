@@ -20,6 +20,7 @@ struct RunArgs {
   int threads = 0;
   bool resume = false;
   bool force = false;
+  std::string specimens;
   std::vector<std::string> set;
 };
 
@@ -84,6 +85,9 @@ void addRunCommands(CLI::App& app) {
   run->add_flag("--resume", args->resume, "continue from the folder's last checkpoint (or report it finished)");
   run->add_flag("--force", args->force, "discard what the folder holds and start over");
   run->add_option("--set", args->set, "override a key: --set material.friction=0.5 (repeatable)");
+  run->add_option("--specimens", args->specimens,
+                  "share prepared specimens through folder DIR: start the shear from the one stored there for "
+                  "this case's preparation (everything before shear), or store this run's");
   run->callback([args] {
     installStopHandlers();
     const Case c = Case::fromFile(args->case_file, args->set);
@@ -93,6 +97,7 @@ void addRunCommands(CLI::App& app) {
     o.threads = args->threads;
     o.resume = args->resume;
     o.force = args->force;
+    o.specimen_store = args->specimens;
     o.log = &std::cerr;
     o.interactive = isTerminal(std::cerr);
     const RunOutcome r = runCase(c, o);

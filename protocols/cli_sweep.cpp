@@ -38,7 +38,11 @@ Every point is checked before anything runs. Point k runs in DIR/<k>_<swept valu
 or DIR/<k>_<case name>_<swept values>/ for cases = [...]; running the sweep again skips finished
 points and resumes killed ones from their checkpoints. At the end DIR/summary.csv and DIR/summary.h5
 hold one row per point (its case for cases = [...], swept values, status, every summary number of
-its result); the exit status is 1 if a point failed or is missing.
+its result); the exit status is 1 if a point failed or is missing. Points that differ only in keys
+acting from the start of shear (loading, [triaxial], [static_shear], [cyclic]) share one prepared
+specimen through DIR/specimens/: the first to finish consolidation keeps it, the others start their
+shear from it (the same bits they would have prepared themselves; order such points one after another
+when running them in parallel).
 
 Running the points elsewhere: --list prints one complete `dem run <the point's case file> ... --resume`
 command per point, one per line, so
@@ -62,7 +66,8 @@ void listCommands(const Sweep& sweep, const fs::path& out, int threads) {
   const fs::path root = fs::absolute(out).lexically_normal();
   for (const SweepPoint& p : sweep.points) {
     std::string line = shellQuote(dem.string()) + " run " + shellQuote(p.case_file.string()) + " --out " +
-                       shellQuote(pointFolder(root, p).string()) + " --resume";
+                       shellQuote(pointFolder(root, p).string()) + " --resume --specimens " +
+                       shellQuote(sweepSpecimenStore(root).string());
     if (threads > 0) line += " --threads " + std::to_string(threads);
     for (const std::string& a : p.assignments()) line += " --set " + shellQuote(a);
     std::cout << line << '\n';

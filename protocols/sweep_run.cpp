@@ -361,6 +361,7 @@ const char* pointStatusName(PointStatus s) {
 }
 
 fs::path pointFolder(const fs::path& out_dir, const SweepPoint& p) { return out_dir / p.folder; }
+fs::path sweepSpecimenStore(const fs::path& out_dir) { return out_dir / "specimens"; }
 
 SweepReport runSweep(const Sweep& sweep, const SweepOptions& o) {
   if (o.out_dir.empty()) throw std::invalid_argument("runSweep: no output folder given");
@@ -393,6 +394,7 @@ SweepReport runSweep(const Sweep& sweep, const SweepOptions& o) {
       run.out_dir = folder;
       run.threads = o.threads;
       run.resume = true;
+      run.specimen_store = sweepSpecimenStore(o.out_dir);
       run.log = &log;
       run.interactive = o.interactive;
       runCase(p.resolved, run);

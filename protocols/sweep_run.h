@@ -73,5 +73,8 @@ SweepReport collectSweep(const Sweep& sweep, const std::filesystem::path& out_di
 
 // The folder of a point.
 std::filesystem::path pointFolder(const std::filesystem::path& out_dir, const SweepPoint& p);
+// Where a sweep's points share their prepared specimens (specimen_store.h):
+// points that differ only in what acts from the start of shear prepare one.
+std::filesystem::path sweepSpecimenStore(const std::filesystem::path& out_dir);
 
 }  // namespace dem

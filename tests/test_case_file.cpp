@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "case_file.h"
+#include "specimen_store.h"
 
 namespace fs = std::filesystem;
 using namespace dem;
@@ -331,6 +332,22 @@ TEST(CaseFile, AStoredCaseWithoutANewerDefaultKeyIsTheSameCase) {
   EXPECT_TRUE(isSameCase(resolved, Case::fromText(kTri, "t.toml", {"consolidation.max_steps=3000000"})));
   EXPECT_TRUE(isSameCase(resolved, Case::fromText(kTri, "t.toml", {"output.checkpoint_interval=60 s"})));
   EXPECT_FALSE(isSameCase("not toml = = =", c));
+}
+
+TEST(CaseFile, PreparationLeavesOutOnlyWhatActsFromTheStartOfShear) {
+  const Case c = Case::fromText(kTri, "t.toml");
+  const std::string key = preparationKey(c);
+  EXPECT_EQ(key.size(), 16u);
+  // Shear-only keys and the run's name: the same specimen.
+  for (const char* same : {"triaxial.axial_strain_rate=0.5 %/s", "loading.locked_fraction=10 %", "case.name=other",
+                           "numerics.max_inertial_number=2e-3", "output.snapshot_every=100",
+                           "output.checkpoint_interval=60 s"})
+    EXPECT_EQ(preparationKey(Case::fromText(kTri, "t.toml", {same})), key) << same;
+  // Anything that acts before: another specimen.
+  for (const char* other : {"case.seed=2", "material.friction=0.3", "consolidation.stress=200 kPa",
+                            "specimen.porosity=0.41", "numerics.time_step=1e-6 s", "consolidation.tolerance=2 %",
+                            "output.snapshot_contacts=false"})
+    EXPECT_NE(preparationKey(Case::fromText(kTri, "t.toml", {other})), key) << other;
 }
 
 // ---- round trips

@@ -110,8 +110,16 @@ bool sameBits(const std::vector<double>& a, const std::vector<double>& b) {
 }
 
 // Timings differ between runs; everything else must not.
+// So does whether the specimen was prepared or taken from the store.
 bool isTiming(const std::string& name) {
-  return name.rfind("wall_s", 0) == 0 || name.find("per_s") != std::string::npos;
+  return name.rfind("wall_s", 0) == 0 || name.find("per_s") != std::string::npos || name == "specimen_shared";
+}
+
+double summaryValue(const ResultFile& r, const std::string& name) {
+  for (const Scalar& s : r.summary)
+    if (s.name == name) return s.value;
+  ADD_FAILURE() << "no summary value " << name;
+  return 0.0;
 }
 
 void expectSameResults(const fs::path& a_path, const fs::path& b_path) {
@@ -256,6 +264,49 @@ TEST(RunCase, SigtermWritesACheckpointAndResumeGivesTheSameBits) {
             0)
       << slurp(dir / "resumed.txt");
   expectSameResults(dir / "whole" / "result.h5", dir / "stopped" / "result.h5");
+}
+
+// Two amplitudes of one specimen: the second run starts its cycling from the
+// specimen the first stored and ends in the bits of a run that prepared it.
+TEST(RunCase, ASharedSpecimenGivesTheBitsOfOneItPreparedItself) {
+  const fs::path dir = scratch("shared_specimen");
+  const fs::path case_file = writeCase(dir);
+  const fs::path store = dir / "specimens";
+  const std::string other_amplitude = "cyclic.strain_amplitude=0.1 %";
+  ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "a").string(), "--specimens", store.string()},
+                   dir / "a.txt"),
+            0)
+      << slurp(dir / "a.txt");
+  EXPECT_NE(slurp(dir / "a.txt").find("specimen: kept for runs with the same preparation"), std::string::npos)
+      << slurp(dir / "a.txt");
+  std::vector<fs::path> kept;
+  for (const auto& e : fs::directory_iterator(store)) kept.push_back(e.path());
+  ASSERT_EQ(kept.size(), 1u) << "one folder, no temporary left";
+  EXPECT_TRUE(fs::exists(kept[0] / "state.bin"));
+  EXPECT_TRUE(fs::exists(kept[0] / "snap_00001.h5")) << "the consolidated specimen's snapshot travels with it";
+
+  ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "b_shared").string(), "--specimens", store.string(),
+                    "--set", other_amplitude},
+                   dir / "b_shared.txt"),
+            0)
+      << slurp(dir / "b_shared.txt");
+  const std::string shared_log = slurp(dir / "b_shared.txt");
+  EXPECT_NE(shared_log.find("prepared by a run with the same preparation"), std::string::npos) << shared_log;
+  EXPECT_EQ(shared_log.find("generate: growing"), std::string::npos) << "it must not prepare its own";
+
+  ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "b_fresh").string(), "--set", other_amplitude},
+                   dir / "b_fresh.txt"),
+            0)
+      << slurp(dir / "b_fresh.txt");
+  expectSameResults((dir / "b_shared" / "result.h5"), (dir / "b_fresh" / "result.h5"));
+  const ResultFile shared = readResultFile((dir / "b_shared" / "result.h5"));
+  const ResultFile fresh = readResultFile((dir / "b_fresh" / "result.h5"));
+  EXPECT_EQ(summaryValue(shared, "specimen_shared"), 1.0);
+  EXPECT_EQ(summaryValue(fresh, "specimen_shared"), 0.0);
+  EXPECT_EQ(summaryValue(shared, "wall_s_run"), summaryValue(shared, "wall_s_shear"));
+  EXPECT_EQ(summaryValue(fresh, "wall_s_run"), summaryValue(fresh, "wall_s"));
+  // A different amplitude really ran: the cycling differs.
+  EXPECT_NE(summaryValue(shared, "ue_1"), summaryValue(readResultFile((dir / "a" / "result.h5")), "ue_1"));
 }
 
 TEST(RunCase, ResumeRefusesACheckpointOfAnotherCase) {

@@ -496,6 +496,8 @@ TEST_F(SweepTest, ListPrintsOneSafeCommandPerPoint) {
                                          "--out",
                                          (fs::absolute(out) / s.points[k].folder).string(),
                                          "--resume",
+                                         "--specimens",
+                                         (fs::absolute(out) / "specimens").string(),
                                          "--threads",
                                          "1"};
     for (const std::string& a : s.points[k].assignments()) expected.insert(expected.end(), {"--set", a});
@@ -860,6 +862,8 @@ TEST_F(SweepTest, ListNamesEachPointsOwnCaseFile) {
                                          "--out",
                                          (fs::absolute(out) / s.points[k].folder).string(),
                                          "--resume",
+                                         "--specimens",
+                                         (fs::absolute(out) / "specimens").string(),
                                          "--threads",
                                          "1"};
     for (const std::string& a : s.points[k].assignments()) expected.insert(expected.end(), {"--set", a});
