@@ -121,9 +121,9 @@ const KeySpec kKeys[] = {
      "Before cycling the caps are held fixed until sigma_v stops relaxing: accepted change of its 1000-step mean, "
      "relative to the consolidation stress."},
     {"consolidation.hold_tolerance", Quantity, D::Fraction, "2 %", kCyclicSimpleShear, 0, 1, true, false, "",
-     "A held sigma_v further than this from the consolidation stress is servoed back and held again."},
+     "A held sigma_v further than this from the consolidation stress is servoed back and held again (at once: it need not settle first)."},
     {"consolidation.hold_rounds", Integer, D::Dimensionless, "4", kCyclicSimpleShear, 1, 1000, false, false, "",
-     "Holds at most before cycling; the last one is accepted, its sigma_v is sigma_v0."},
+     "Holds at most before cycling; a last one that still relaxes out of the hold_tolerance band is an error."},
     {"consolidation.servo_relaxation", Quantity, D::Dimensionless, "0.5", kAllTests, 0, 1, true, false, "",
      "Servo gain: share of the stress error a wall corrects per step."},
     {"consolidation.max_steps", Integer, D::Dimensionless, "1000000", kAllTests, 1, 1e15, false, false, "",

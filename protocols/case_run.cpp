@@ -375,6 +375,9 @@ void Runner::consolidationFinished() {
     }
   }
   if (round) {
+    // The specimen goes on with the material's friction, as after a deletion:
+    // it is the friction it holds its stress with from here on.
+    system_.setLaw(linearSpringLaw(caseLaw(case_, case_.number("material.friction"))));
     const std::string where = r.porosity > target + tol ? "porosity above the target at a relaxed equilibrium"
                                                         : "porosity on target";
     progress_.note("consolidate: " + where +

@@ -353,3 +353,21 @@ TEST(RunCase, BlowUpStopsWithStepParticleCauseAndADiagnosticSnapshot) {
   EXPECT_GT(snap.id.size(), 100u);
   EXPECT_FALSE(snap.contact_pairs.empty());
 }
+
+// A specimen that keeps relaxing out of the band at constant height is
+// refused once the holds are used up, not cycled from a wrong sigma_v0.
+TEST(RunCase, ASpecimenThatDoesNotHoldItsStressIsRefused) {
+  const fs::path dir = scratch("hold_refused");
+  const fs::path case_file = writeCase(dir);
+  const fs::path log = dir / "log.txt";
+  // A band no specimen stays in stands in for one that relaxes away.
+  EXPECT_NE(runDem({"run", case_file.string(), "--out", (dir / "out").string(), "--set",
+                    "consolidation.hold_tolerance=1e-7", "--set", "consolidation.hold_rounds=2"},
+                   log),
+            0);
+  const std::string text = slurp(log);
+  EXPECT_NE(text.find("does not hold its vertical stress at constant height: after 2 holds"), std::string::npos)
+      << text;
+  EXPECT_NE(text.find("consolidation.hold_rounds"), std::string::npos) << text;
+  EXPECT_FALSE(fs::exists(dir / "out" / "result.h5")) << "a failed run leaves no result";
+}
