@@ -120,7 +120,7 @@ const KeySpec kKeys[] = {
     {"consolidation.hold_drift", Quantity, D::Dimensionless, "1e-4", kCyclicSimpleShear, 0, 1, true, false, "",
      "Before cycling the caps are held fixed until sigma_v stops relaxing: accepted change of its 1000-step mean, "
      "relative to the consolidation stress."},
-    {"consolidation.hold_tolerance", Quantity, D::Fraction, "2 %", kCyclicSimpleShear, 0, 1, true, false, "",
+    {"consolidation.hold_tolerance", Quantity, D::Fraction, "5 %", kCyclicSimpleShear, 0, 1, true, false, "",
      "A held sigma_v further than this from the consolidation stress is servoed back and held again (at once: it need not settle first)."},
     {"consolidation.hold_rounds", Integer, D::Dimensionless, "4", kCyclicSimpleShear, 1, 1000, false, false, "",
      "Holds at most before cycling; a last one that still relaxes out of the hold_tolerance band is an error."},

@@ -134,11 +134,13 @@ bool SimpleShearTest::advanceConsolidation(std::uint64_t max_steps) {
     const bool first_window = state_.stress_window_mean == 0.0;
     const bool settled = !first_window && std::abs(mean - state_.stress_window_mean) < params_.hold_drift * target &&
                          unbalancedForceRatio(system_) < params_.hold_unbalanced;
-    // Relaxed out of the band already: waiting for it to settle gains nothing.
+    // Relaxed out of the band already: waiting for it to settle gains nothing,
+    // except in the last hold, whose settled stress decides.
     const bool off = std::abs(mean - target) >= params_.hold_tolerance * target;
+    const bool last = state_.hold_round + 1 >= params_.hold_rounds;
     state_.stress_sum = 0.0;
     state_.stress_window_mean = mean;
-    if (!settled && !off) continue;
+    if (!settled && (!off || last)) continue;
     ++state_.hold_round;
     if (!off) {
       state_.height0 = stack_.specimenHeight(system_);
@@ -147,10 +149,10 @@ bool SimpleShearTest::advanceConsolidation(std::uint64_t max_steps) {
     if (state_.hold_round >= params_.hold_rounds) {
       std::ostringstream msg;
       msg << "the consolidated specimen does not hold its vertical stress at constant height: after "
-          << state_.hold_round << " holds it relaxed to " << mean << " Pa, more than " << params_.hold_tolerance
-          << " of the target " << target << " Pa away (unbalanced-force ratio " << unbalancedForceRatio(system_)
-          << "); raise consolidation.hold_rounds, or lower consolidation.unbalanced_ratio so the servo leaves "
-             "it closer to rest";
+          << state_.hold_round << " holds it came to rest at " << mean << " Pa, more than " << params_.hold_tolerance
+          << " of the target " << target
+          << " Pa away; raise consolidation.hold_rounds or consolidation.hold_tolerance, or lower "
+             "consolidation.unbalanced_ratio so the servo leaves it closer to rest";
       throw std::runtime_error(msg.str());
     }
     state_.holding = 0;  // relaxed too far from the target: servo again, then hold again

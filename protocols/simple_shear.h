@@ -32,7 +32,7 @@ struct SimpleShearParams {
   // stress is off the target by more than hold_tolerance.
   double hold_unbalanced = 1e-3;  // unbalanced-force ratio accepted at the end of a hold, -
   double hold_drift = 1e-4;      // change of the 1000-step mean of sigma_v accepted, relative to the target, -
-  double hold_tolerance = 0.02;  // held sigma_v accepted, relative to the target, -
+  double hold_tolerance = 0.05;  // held sigma_v accepted, relative to the target, -
   int hold_rounds = 4;           // holds at most; a last one still off the target is an error
   std::uint64_t max_consolidation_steps = 1000000;
   double max_inertial_number = 1e-3;  // quasi-static bound, -

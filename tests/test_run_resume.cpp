@@ -53,7 +53,9 @@ max_inertial_number = 3e-3
 
 [consolidation]
 stress = "100 kPa"
-unbalanced_ratio = 0.02
+# 0.02 would be quicker, but leaves the specimen creeping: held at constant
+# height it then relaxes to a small part of the target.
+unbalanced_ratio = 0.005
 hold_drift = 1e-3
 
 [cyclic]
@@ -366,7 +368,7 @@ TEST(RunCase, ASpecimenThatDoesNotHoldItsStressIsRefused) {
                    log),
             0);
   const std::string text = slurp(log);
-  EXPECT_NE(text.find("does not hold its vertical stress at constant height: after 2 holds"), std::string::npos)
+  EXPECT_NE(text.find("does not hold its vertical stress at constant height: after 2 holds it came to rest at"), std::string::npos)
       << text;
   EXPECT_NE(text.find("consolidation.hold_rounds"), std::string::npos) << text;
   EXPECT_FALSE(fs::exists(dir / "out" / "result.h5")) << "a failed run leaves no result";

@@ -58,6 +58,10 @@ max_inertial_number = 0.05
 [consolidation]
 stress = "100 kPa"
 unbalanced_ratio = 0.02
+# What this tests does not depend on sigma_v0: accept whatever stress the
+# tiny loose specimen comes to rest at when its caps are held (often far below
+# the target: it creeps at this relaxed ratio).
+hold_tolerance = "100 %"
 hold_drift = 1e-3
 servo_relaxation = 0.9
 
@@ -218,8 +222,11 @@ std::size_t column(const std::vector<std::string>& header, const std::string& na
 }
 
 // The columns that depend on the machine's speed, not on the simulation.
+// Timings, and whether a point prepared its specimen or took the stored one
+// (a rerun point takes its own from DIR/specimens: the same bits).
 bool timingColumn(const std::string& name) {
-  return name.rfind("wall_s", 0) == 0 || name.find("_per_s") != std::string::npos;
+  return name.rfind("wall_s", 0) == 0 || name.find("_per_s") != std::string::npos ||
+         name.rfind("specimen_shared", 0) == 0;
 }
 
 // summary.csv without timings and without the folder root: what two ways of running must agree on.
@@ -585,6 +592,8 @@ TEST_F(SweepTest, RunningAgainSkipsFinishedAndRerunsOnlyWhatIsGone) {
   EXPECT_EQ(r.finished, 2u);
   EXPECT_NE(log.find("point 1/2 (000_friction=0.3): skipped (finished)"), std::string::npos) << log;
   EXPECT_NE(log.find("point 2/2 (001_friction=0.5): running"), std::string::npos) << log;
+  EXPECT_NE(log.find("prepared by a run with the same preparation"), std::string::npos)
+      << "the rerun point starts from the specimen it stored:\n" << log;
   EXPECT_EQ(mtime(r0), t0);
   EXPECT_TRUE(isCompleteResult(r1));
   EXPECT_EQ(comparableCsv(out / "summary.csv"), before);  // the rerun gives the same numbers
