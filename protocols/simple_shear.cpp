@@ -121,6 +121,10 @@ bool SimpleShearTest::advanceConsolidation(std::uint64_t max_steps) {
         state_.height0 = stack_.specimenHeight(system_);
         return true;
       }
+      // The caps fixed for constant volume begin the loading phase: the
+      // study's share of rotations is locked from here (without it a loose
+      // specimen rolls on and its held stress falls away).
+      lockRandomRotations(system_, params_.locked_fraction, params_.lock_seed);
       state_.holding = 1;
       state_.stress_sum = 0.0;
       state_.stress_window_mean = 0.0;
@@ -156,6 +160,7 @@ bool SimpleShearTest::advanceConsolidation(std::uint64_t max_steps) {
       throw std::runtime_error(msg.str());
     }
     state_.holding = 0;  // relaxed too far from the target: servo again, then hold again
+    unlockRotations(system_);
   }
   return false;
 }

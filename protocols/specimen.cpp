@@ -168,6 +168,11 @@ std::size_t lockRandomRotations(System& system, double fraction, std::uint64_t s
   return locked;
 }
 
+void unlockRotations(System& system) {
+  ParticleStore& p = system.particles();
+  for (std::size_t i = 0; i < p.size(); ++i) p.flags()[i] &= ~flag::kRotationLocked;
+}
+
 std::size_t loosenByDeletion(System& system, const Region& container, double target_porosity, std::uint64_t seed) {
   const double volume = container.volume();
   const double now = porosity(system, container);

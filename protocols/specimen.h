@@ -48,6 +48,8 @@ SpecimenReport growSpecimen(System& system, const Region& container, const Growt
 // the same seed picks the same particles whatever the storage order), the
 // study's stand-in for the interlocking of angular grains. Returns how many.
 std::size_t lockRandomRotations(System& system, double fraction, std::uint64_t seed);
+// Every particle free to rotate again.
+void unlockRotations(System& system);
 
 // Measures the specimen now (porosity, coordination, fabric, stress).
 SpecimenReport describeSpecimen(System& system, const Region& container);
