@@ -60,8 +60,8 @@ TEST(SimpleShearSlow, StaticShearHoldsTheVerticalStress) {
   EXPECT_GT(samples.back().shear_stress, 0.05 * 50e3);  // the caps carry shear
 }
 
-// A strict consolidation ends at rest with the caps fixed: held on for
-// another 20,000 steps the vertical stress hardly moves (within 0.3 %), so a later drop in
+// A strict consolidation ends at rest with the caps fixed and the case's
+// share of rotations locked: held on for another 20,000 steps the vertical stress hardly moves (within 0.3 %), so a later drop in
 // constant-volume cycling is the cycling's.
 TEST(SimpleShearSlow, StrictConsolidationEndsAtRestWithTheCapsFixed) {
   NgiSpecimen s = growNgiSpecimen();
@@ -72,6 +72,13 @@ TEST(SimpleShearSlow, StrictConsolidationEndsAtRestWithTheCapsFixed) {
   const double height = s.stack.specimenHeight(s.system);
   const double sigma_end = test.verticalStress();
   EXPECT_NEAR(sigma_end, 100e3, p.hold_tolerance * 100e3);
+  // The holds at constant height lock the case's share of rotations (the
+  // study's loading phase starts when the caps are fixed).
+  const ParticleStore& particles = s.system.particles();
+  std::size_t locked = 0;
+  for (std::size_t i = 0; i < particles.size(); ++i)
+    if (particles.flags()[i] & flag::kRotationLocked) ++locked;
+  EXPECT_NEAR(double(locked) / double(particles.size()), p.locked_fraction, 0.06);
   for (int k = 0; k < 20000; ++k) s.system.step();  // the caps stay where they are: no servo
   EXPECT_EQ(s.stack.specimenHeight(s.system), height);
   // 0.08 % here; a consolidation that stops at the servo's equilibrium (no
