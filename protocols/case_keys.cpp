@@ -99,6 +99,10 @@ const KeySpec kKeys[] = {
     // --- [numerics]
     {"numerics.time_step", Quantity, D::Time, "2e-5 s", kAllTests, 0, kBig, true, true, "",
      "Time step of consolidation and shear; auto: time_step_safety x the critical step."},
+    {"numerics.shear_time_step", Quantity, D::Time, "auto", kAllTests, 0, kBig, true, true, "",
+     "Time step of the shear or cycling when it differs from the preparation's (with mass_scale auto the density "
+     "scaling follows it, as step squared); auto: time_step. A smaller one lowers the inertial number and leaves "
+     "the specimen, shared by cases that differ only in it, as it was."},
     {"numerics.mass_scale", Quantity, D::Dimensionless, "auto", kAllTests, 1, kBig, false, true, "",
      "Density scaling of inertia; auto: the smallest that makes time_step time_step_safety x critical."},
     {"numerics.time_step_safety", Quantity, D::Dimensionless, "0.5", kAllTests, 0, 1, true, false, "",
@@ -184,7 +188,8 @@ bool isBookkeepingKey(std::string_view path) {
 bool isShearOnlyKey(std::string_view path) {
   const std::string_view section = path.substr(0, path.find('.'));
   return section == "loading" || section == "triaxial" || section == "static_shear" || section == "cyclic" ||
-         path == "case.name" || path == "numerics.max_inertial_number" || path == "output.snapshot_every";
+         path == "case.name" || path == "numerics.max_inertial_number" || path == "numerics.shear_time_step" ||
+         path == "output.snapshot_every";
 }
 
 const KeySpec* findKey(std::string_view path) {

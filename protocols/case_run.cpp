@@ -183,6 +183,7 @@ class Runner {
   void snapshot(const std::string& phase);
   void checkHealth();
   void ensureStableStep();
+  void applyShearTimeStep();
   fs::path finish();
   std::uint64_t particles() const { return system_.particles().size(); }
 
@@ -240,6 +241,21 @@ void Runner::ensureStableStep() {
   if (dt <= safety * critical * (1.0 + 1e-12)) return;
   const double ratio = dt / (safety * critical);
   system_.setMassScale(system_.massScale() * ratio * ratio);
+  state_.mass_scale = system_.massScale();
+  state_.critical_step = system_.criticalTimeStep();
+}
+
+// The specimen is at rest when its shear begins, so a new step (and the
+// density scaling that keeps it stable) changes nothing of its state.
+void Runner::applyShearTimeStep() {
+  if (case_.isAuto("numerics.shear_time_step")) return;
+  const double dt = case_.number("numerics.shear_time_step");
+  if (case_.isAuto("numerics.mass_scale")) {
+    const double ratio = dt / system_.timeStep();
+    system_.setMassScale(std::max(1.0, system_.massScale() * ratio * ratio));
+  }
+  system_.setTimeStep(dt);
+  state_.time_step = dt;
   state_.mass_scale = system_.massScale();
   state_.critical_step = system_.criticalTimeStep();
 }
@@ -395,6 +411,7 @@ void Runner::consolidationFinished() {
 
 void Runner::beginShear() {
   system_.setLaw(linearSpringLaw(caseLaw(case_, case_.number("material.friction"))));
+  applyShearTimeStep();
   // The first sample measures contacts: the lists must describe the present state.
   system_.computeForces();
   ensureStableStep();

@@ -1,5 +1,6 @@
 #include "case_setup.h"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 
@@ -211,9 +212,18 @@ CaseEstimate estimateCase(const Case& c) {
         c.isAuto("numerics.mass_scale") ? massScaleFor(dt, safety, critical_unscaled) : c.number("numerics.mass_scale");
   }
   e.critical_step = critical_unscaled * std::sqrt(e.mass_scale);
+  // The runner's change of step at the start of shear, if the case asks for one.
+  e.shear_time_step = dt;
+  e.shear_mass_scale = e.mass_scale;
+  if (!c.isAuto("numerics.shear_time_step")) {
+    e.shear_time_step = c.number("numerics.shear_time_step");
+    const double ratio = e.shear_time_step / dt;
+    if (c.isAuto("numerics.mass_scale")) e.shear_mass_scale = std::max(1.0, e.mass_scale * ratio * ratio);
+    dt = e.shear_time_step;
+  }
   const double rate = peakShearRate(c);
-  e.inertial_number =
-      rate * 2.0 * r_mean * std::sqrt(c.number("material.density") * e.mass_scale / c.number("consolidation.stress"));
+  e.inertial_number = rate * 2.0 * r_mean *
+                      std::sqrt(c.number("material.density") * e.shear_mass_scale / c.number("consolidation.stress"));
   switch (c.test()) {
     case kTriaxial:
       e.shear_steps = c.number("triaxial.final_axial_strain") / rate / dt;

@@ -48,6 +48,8 @@ struct CaseEstimate {
   double particles = 0.0;        // expected count at generation
   double mass_scale = 1.0;       // -
   double critical_step = 0.0;    // s, of a smallest sphere with 10 contacts, scaled
+  double shear_time_step = 0.0;  // s, numerics.shear_time_step or the preparation's
+  double shear_mass_scale = 1.0; // -, the density scaling that step gives the shear
   double inertial_number = 0.0;  // of the shear at its peak strain rate
   double shear_steps = 0.0;      // steps of the shear or cyclic phase (cyclic: all cycles)
 };

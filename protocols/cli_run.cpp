@@ -31,6 +31,8 @@ void printEstimate(const Case& c) {
             << "#   mass scale                 " << e.mass_scale << "\n"
             << "#   critical step (scaled)     " << formatQuantity(e.critical_step, Dimension::Time)
             << " (smallest sphere, 10 contacts)\n"
+            << "#   shear time step            " << formatQuantity(e.shear_time_step, Dimension::Time)
+            << ", mass scale " << e.shear_mass_scale << "\n"
             << "#   shear inertial number      " << e.inertial_number << " (bound "
             << c.number("numerics.max_inertial_number") << ")\n"
             << "#   shear steps                ~" << static_cast<long long>(e.shear_steps) << "\n";

@@ -340,7 +340,8 @@ TEST(CaseFile, PreparationLeavesOutOnlyWhatActsFromTheStartOfShear) {
   EXPECT_EQ(key.size(), 16u);
   // Shear-only keys and the run's name: the same specimen.
   for (const char* same : {"triaxial.axial_strain_rate=0.5 %/s", "loading.locked_fraction=10 %", "case.name=other",
-                           "numerics.max_inertial_number=2e-3", "output.snapshot_every=100",
+                           "numerics.max_inertial_number=2e-3", "numerics.shear_time_step=1e-6 s",
+                           "output.snapshot_every=100",
                            "output.checkpoint_interval=60 s"})
     EXPECT_EQ(preparationKey(Case::fromText(kTri, "t.toml", {same})), key) << same;
   // Anything that acts before: another specimen.
@@ -409,6 +410,7 @@ max_settle_steps = 5000
 
 [numerics]
 time_step = "1 us"
+shear_time_step = "0.5 us"
 mass_scale = 100
 time_step_safety = 0.4
 skin = "0.03 mm"

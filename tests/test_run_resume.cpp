@@ -268,13 +268,15 @@ TEST(RunCase, SigtermWritesACheckpointAndResumeGivesTheSameBits) {
   expectSameResults(dir / "whole" / "result.h5", dir / "stopped" / "result.h5");
 }
 
-// Two amplitudes of one specimen: the second run starts its cycling from the
-// specimen the first stored and ends in the bits of a run that prepared it.
+// Two amplitudes of one specimen, the second cycled with half the step: it
+// starts its cycling from the specimen the first stored and ends in the bits
+// of a run that prepared it.
 TEST(RunCase, ASharedSpecimenGivesTheBitsOfOneItPreparedItself) {
   const fs::path dir = scratch("shared_specimen");
   const fs::path case_file = writeCase(dir);
   const fs::path store = dir / "specimens";
   const std::string other_amplitude = "cyclic.strain_amplitude=0.1 %";
+  const std::string half_step = "numerics.shear_time_step=1e-5 s";  // the preparation's is 2e-5 s
   ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "a").string(), "--specimens", store.string()},
                    dir / "a.txt"),
             0)
@@ -288,7 +290,7 @@ TEST(RunCase, ASharedSpecimenGivesTheBitsOfOneItPreparedItself) {
   EXPECT_TRUE(fs::exists(kept[0] / "snap_00001.h5")) << "the consolidated specimen's snapshot travels with it";
 
   ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "b_shared").string(), "--specimens", store.string(),
-                    "--set", other_amplitude},
+                    "--set", other_amplitude, "--set", half_step},
                    dir / "b_shared.txt"),
             0)
       << slurp(dir / "b_shared.txt");
@@ -296,7 +298,8 @@ TEST(RunCase, ASharedSpecimenGivesTheBitsOfOneItPreparedItself) {
   EXPECT_NE(shared_log.find("prepared by a run with the same preparation"), std::string::npos) << shared_log;
   EXPECT_EQ(shared_log.find("generate: growing"), std::string::npos) << "it must not prepare its own";
 
-  ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "b_fresh").string(), "--set", other_amplitude},
+  ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "b_fresh").string(), "--set", other_amplitude,
+                    "--set", half_step},
                    dir / "b_fresh.txt"),
             0)
       << slurp(dir / "b_fresh.txt");
@@ -308,7 +311,13 @@ TEST(RunCase, ASharedSpecimenGivesTheBitsOfOneItPreparedItself) {
   EXPECT_EQ(summaryValue(shared, "wall_s_run"), summaryValue(shared, "wall_s_shear"));
   EXPECT_EQ(summaryValue(fresh, "wall_s_run"), summaryValue(fresh, "wall_s"));
   // A different amplitude really ran: the cycling differs.
-  EXPECT_NE(summaryValue(shared, "ue_1"), summaryValue(readResultFile((dir / "a" / "result.h5")), "ue_1"));
+  const ResultFile first = readResultFile((dir / "a" / "result.h5"));
+  EXPECT_NE(summaryValue(shared, "ue_1"), summaryValue(first, "ue_1"));
+  // With half the step the density scaling that keeps it stable is a quarter.
+  EXPECT_EQ(summaryValue(first, "time_step"), 2e-5);
+  EXPECT_EQ(summaryValue(shared, "time_step"), 1e-5);
+  EXPECT_NEAR(summaryValue(shared, "mass_scale"), 0.25 * summaryValue(first, "mass_scale"),
+              1e-9 * summaryValue(first, "mass_scale"));
 }
 
 TEST(RunCase, ResumeRefusesACheckpointOfAnotherCase) {
