@@ -37,12 +37,8 @@ if(DEM_SANITIZE)
   target_link_options(dem_flags INTERFACE -fsanitize=address,undefined)
 endif()
 
-# Build description recorded in benchmark contexts and result files.
-execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${CMAKE_SOURCE_DIR}
-                OUTPUT_VARIABLE DEM_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT DEM_GIT_COMMIT)
-  set(DEM_GIT_COMMIT "unknown")
-endif()
+# Build description recorded in benchmark contexts and result files (the
+# commit is read at every build: protocols/git_commit.cmake).
 string(TOUPPER "${CMAKE_BUILD_TYPE}" DEM_BUILD_TYPE_UPPER)
 set(DEM_BUILD_FLAGS "${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${DEM_BUILD_TYPE_UPPER}} native=${DEM_NATIVE} sanitize=${DEM_SANITIZE}")
 

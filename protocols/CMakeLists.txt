@@ -40,8 +40,16 @@ target_link_libraries(dem_hdf5 INTERFACE HDF5::HDF5)
 get_target_property(dem_flag_options dem_flags INTERFACE_COMPILE_OPTIONS)
 list(JOIN dem_flag_options " " dem_flag_options)
 string(STRIP "${DEM_BUILD_FLAGS} ${dem_flag_options}" dem_build_flags_stripped)
+set(dem_git_commit_header ${CMAKE_CURRENT_BINARY_DIR}/generated/git_commit.h)
+add_custom_target(dem_git_commit
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_SOURCE_DIR} -DOUT=${dem_git_commit_header}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/git_commit.cmake
+  BYPRODUCTS ${dem_git_commit_header}
+  COMMENT "Reading the git commit")
+add_dependencies(dem_protocols dem_git_commit)
+target_include_directories(dem_protocols PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/generated)
 set_source_files_properties(build_info.cpp PROPERTIES COMPILE_DEFINITIONS
-  "DEM_GIT_COMMIT=\"${DEM_GIT_COMMIT}\";DEM_BUILD_FLAGS=\"${dem_build_flags_stripped}\";DEM_COMPILER=\"${CMAKE_CXX_COMPILER_ID}-${CMAKE_CXX_COMPILER_VERSION}\"")
+  "DEM_BUILD_FLAGS=\"${dem_build_flags_stripped}\";DEM_COMPILER=\"${CMAKE_CXX_COMPILER_ID}-${CMAKE_CXX_COMPILER_VERSION}\"")
 
 add_executable(dem
   cli_bench.cpp

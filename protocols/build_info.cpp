@@ -1,8 +1,6 @@
 #include "build_info.h"
 
-#ifndef DEM_GIT_COMMIT
-#define DEM_GIT_COMMIT "unknown"
-#endif
+#include "git_commit.h"  // generated at every build: DEM_GIT_COMMIT
 #ifndef DEM_BUILD_FLAGS
 #define DEM_BUILD_FLAGS "unknown"
 #endif
