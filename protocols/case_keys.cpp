@@ -135,7 +135,8 @@ const KeySpec kKeys[] = {
 
     // --- [loading]
     {"loading.locked_fraction", Quantity, D::Fraction, "50 %", kAllTests, 0, 1, false, false, "",
-     "Share of particles, picked at random, whose rotation is locked during shear or cycling only."},
+     "Share of particles, picked at random, whose rotation is locked during shear, and for cycling from the "
+     "holds at constant height before it (the caps fixed begin the loading phase)."},
     {"loading.record_every", Integer, D::Dimensionless, "500", kAllTests, 1, 1e12, false, false, "",
      "Steps between samples of the shear or cyclic time series."},
 
@@ -187,6 +188,8 @@ bool isBookkeepingKey(std::string_view path) {
 
 bool isShearOnlyKey(std::string_view path) {
   const std::string_view section = path.substr(0, path.find('.'));
+  // The holds at constant height before cycling lock the rotations already.
+  if (path == "loading.locked_fraction") return false;
   return section == "loading" || section == "triaxial" || section == "static_shear" || section == "cyclic" ||
          path == "case.name" || path == "numerics.max_inertial_number" || path == "numerics.shear_time_step" ||
          path == "output.snapshot_every";

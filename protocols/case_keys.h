@@ -53,7 +53,7 @@ std::span<const KeySpec> caseKeys();
 // often it stops or reports (step limits, checkpoint and log intervals): a
 // run may be resumed with other values of them.
 bool isBookkeepingKey(std::string_view path);
-// Keys that act only from the start of shear (loading, the test's own
+// Keys that act only from the start of shear (loading but the locked fraction, the test's own
 // section, the shear snapshots, the quasi-static bound) or only name the run:
 // two cases that differ in nothing else prepare the same specimen.
 bool isShearOnlyKey(std::string_view path);

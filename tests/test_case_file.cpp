@@ -339,7 +339,7 @@ TEST(CaseFile, PreparationLeavesOutOnlyWhatActsFromTheStartOfShear) {
   const std::string key = preparationKey(c);
   EXPECT_EQ(key.size(), 16u);
   // Shear-only keys and the run's name: the same specimen.
-  for (const char* same : {"triaxial.axial_strain_rate=0.5 %/s", "loading.locked_fraction=10 %", "case.name=other",
+  for (const char* same : {"triaxial.axial_strain_rate=0.5 %/s", "loading.record_every=100", "case.name=other",
                            "numerics.max_inertial_number=2e-3", "numerics.shear_time_step=1e-6 s",
                            "output.snapshot_every=100",
                            "output.checkpoint_interval=60 s"})
@@ -347,7 +347,8 @@ TEST(CaseFile, PreparationLeavesOutOnlyWhatActsFromTheStartOfShear) {
   // Anything that acts before: another specimen.
   for (const char* other : {"case.seed=2", "material.friction=0.3", "consolidation.stress=200 kPa",
                             "specimen.porosity=0.41", "numerics.time_step=1e-6 s", "consolidation.tolerance=2 %",
-                            "output.snapshot_contacts=false"})
+                            "output.snapshot_contacts=false",
+                            "loading.locked_fraction=10 %"})  // cyclic cases lock rotations in their holds
     EXPECT_NE(preparationKey(Case::fromText(kTri, "t.toml", {other})), key) << other;
 }
 
