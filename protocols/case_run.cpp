@@ -416,12 +416,13 @@ void Runner::beginShear() {
   system_.computeForces();
   ensureStableStep();
   state_.inertial_number = test_->shearInertialNumber();
-  if (state_.inertial_number > test_->maxInertialNumber()) {
+  const double bound = case_.number("numerics.max_inertial_number");
+  if (state_.inertial_number > bound) {
     std::ostringstream m;
     m << "the shear is not quasi-static: with the mass scaling the consolidated specimen needs for the step to "
          "stay stable ("
       << system_.massScale() << "), its inertial number is " << state_.inertial_number << ", above the bound "
-      << test_->maxInertialNumber() << "; lower numerics.time_step or the loading rate";
+      << bound << "; lower numerics.time_step (or numerics.shear_time_step) or the loading rate";
     throw RunError(m.str());
   }
   test_->beginShear();

@@ -135,6 +135,20 @@ std::uint64_t loosenSeed(const Case& c, int round) {
   return static_cast<std::uint64_t>(c.integer("case.seed")) * 104729u + 17u + static_cast<std::uint64_t>(round);
 }
 
+namespace {
+// The drivers refuse a shear that is not quasi-static when they are made,
+// with the density scaling of the moment. The runner changes the step, and
+// with mass_scale auto the scaling, at the start of shear
+// (numerics.shear_time_step), which moves the inertial number by the ratio of
+// the steps: their bound moves with it. The runner checks the case's bound
+// itself once the shear's step is in place.
+double earlyInertialBound(const Case& c, const System& system) {
+  const double bound = c.number("numerics.max_inertial_number");
+  if (c.isAuto("numerics.shear_time_step") || !c.isAuto("numerics.mass_scale")) return bound;
+  return bound * system.timeStep() / c.number("numerics.shear_time_step");
+}
+}  // namespace
+
 std::unique_ptr<LabTest> makeLabTest(const Case& c, System& system, const CaseApparatus& apparatus) {
   const double stress = c.number("consolidation.stress");
   if (apparatus.triaxial) {
@@ -144,7 +158,7 @@ std::unique_ptr<LabTest> makeLabTest(const Case& c, System& system, const CaseAp
     t.final_axial_strain = c.number("triaxial.final_axial_strain");
     t.locked_fraction = c.number("loading.locked_fraction");
     t.lock_seed = lockSeed(c);
-    t.max_inertial_number = c.number("numerics.max_inertial_number");
+    t.max_inertial_number = earlyInertialBound(c, system);
     t.servo_relaxation = c.number("consolidation.servo_relaxation");
     t.consolidation_tolerance = c.number("consolidation.tolerance");
     t.consolidation_unbalanced = c.number("consolidation.unbalanced_ratio");
@@ -164,7 +178,7 @@ std::unique_ptr<LabTest> makeLabTest(const Case& c, System& system, const CaseAp
     p.hold_rounds = static_cast<int>(c.integer("consolidation.hold_rounds"));
   }
   p.max_consolidation_steps = static_cast<std::uint64_t>(c.integer("consolidation.max_steps"));
-  p.max_inertial_number = c.number("numerics.max_inertial_number");
+  p.max_inertial_number = earlyInertialBound(c, system);
   p.record_every = static_cast<std::uint64_t>(c.integer("loading.record_every"));
   p.locked_fraction = c.number("loading.locked_fraction");
   p.lock_seed = lockSeed(c);

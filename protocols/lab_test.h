@@ -47,9 +47,8 @@ class LabTest {
   // The specimen's present extent (for porosity).
   virtual Region specimenRegion() const = 0;
   // The inertial number of the shear at its peak strain rate with the masses
-  // as they are now, and the bound the test was given.
+  // as they are now.
   virtual double shearInertialNumber() const = 0;
-  virtual double maxInertialNumber() const = 0;
   // The consolidation stress the test holds, Pa.
   virtual double consolidationStress() const = 0;
   // The stress the servo measures now, Pa (for progress during consolidation).

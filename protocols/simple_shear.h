@@ -110,7 +110,6 @@ class SimpleShearTest : public LabTest {
   Region specimenRegion() const override { return stack_.specimenRegion(system_); }
   double consolidationStress() const override { return params_.vertical_stress; }
   double shearInertialNumber() const override;
-  double maxInertialNumber() const override { return params_.max_inertial_number; }
   double controlledStress() const override { return verticalStress(); }
   std::vector<Column> shearTable() const override;
   std::vector<Metric> metrics() const override;

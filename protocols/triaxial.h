@@ -73,7 +73,6 @@ class TriaxialTest : public LabTest {
   Region specimenRegion() const override { return cell_.specimenRegion(system_); }
   double consolidationStress() const override { return params_.confining_stress; }
   double shearInertialNumber() const override { return inertialNumber(); }
-  double maxInertialNumber() const override { return params_.max_inertial_number; }
   double controlledStress() const override { return axialStress(); }
   std::vector<Column> shearTable() const override;
   std::vector<Metric> metrics() const override;

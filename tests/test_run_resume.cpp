@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <sstream>
 #include <thread>
 
@@ -288,9 +289,15 @@ TEST(RunCase, ASharedSpecimenGivesTheBitsOfOneItPreparedItself) {
   ASSERT_EQ(kept.size(), 1u) << "one folder, no temporary left";
   EXPECT_TRUE(fs::exists(kept[0] / "state.bin"));
   EXPECT_TRUE(fs::exists(kept[0] / "snap_00001.h5")) << "the consolidated specimen's snapshot travels with it";
+  // A bound that the smaller amplitude meets only with the smaller step (a
+  // third of the strain rate and half the step: a sixth of the first run's
+  // inertial number, a third with the preparation's step).
+  const ResultFile first = readResultFile((dir / "a" / "result.h5"));
+  std::ostringstream bound;
+  bound << std::setprecision(17) << "numerics.max_inertial_number=" << summaryValue(first, "inertial_number") / 4.0;
 
   ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "b_shared").string(), "--specimens", store.string(),
-                    "--set", other_amplitude, "--set", half_step},
+                    "--set", other_amplitude, "--set", half_step, "--set", bound.str()},
                    dir / "b_shared.txt"),
             0)
       << slurp(dir / "b_shared.txt");
@@ -299,7 +306,7 @@ TEST(RunCase, ASharedSpecimenGivesTheBitsOfOneItPreparedItself) {
   EXPECT_EQ(shared_log.find("generate: growing"), std::string::npos) << "it must not prepare its own";
 
   ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "b_fresh").string(), "--set", other_amplitude,
-                    "--set", half_step},
+                    "--set", half_step, "--set", bound.str()},
                    dir / "b_fresh.txt"),
             0)
       << slurp(dir / "b_fresh.txt");
@@ -311,13 +318,14 @@ TEST(RunCase, ASharedSpecimenGivesTheBitsOfOneItPreparedItself) {
   EXPECT_EQ(summaryValue(shared, "wall_s_run"), summaryValue(shared, "wall_s_shear"));
   EXPECT_EQ(summaryValue(fresh, "wall_s_run"), summaryValue(fresh, "wall_s"));
   // A different amplitude really ran: the cycling differs.
-  const ResultFile first = readResultFile((dir / "a" / "result.h5"));
   EXPECT_NE(summaryValue(shared, "ue_1"), summaryValue(first, "ue_1"));
   // With half the step the density scaling that keeps it stable is a quarter.
   EXPECT_EQ(summaryValue(first, "time_step"), 2e-5);
   EXPECT_EQ(summaryValue(shared, "time_step"), 1e-5);
   EXPECT_NEAR(summaryValue(shared, "mass_scale"), 0.25 * summaryValue(first, "mass_scale"),
               1e-9 * summaryValue(first, "mass_scale"));
+  EXPECT_NEAR(summaryValue(shared, "inertial_number"), summaryValue(first, "inertial_number") / 6.0,
+              1e-6 * summaryValue(first, "inertial_number"));
 }
 
 TEST(RunCase, ResumeRefusesACheckpointOfAnotherCase) {
