@@ -61,8 +61,9 @@ TEST(SimpleShearSlow, StaticShearHoldsTheVerticalStress) {
 }
 
 // A strict consolidation ends at rest with the caps fixed and the case's
-// share of rotations locked: held on for another 20,000 steps the vertical stress hardly moves (within 0.3 %), so a later drop in
-// constant-volume cycling is the cycling's.
+// share of rotations locked: held on for another 20,000 steps the vertical
+// stress hardly moves (within 0.3 %), so a later drop in constant-volume
+// cycling is the cycling's.
 TEST(SimpleShearSlow, StrictConsolidationEndsAtRestWithTheCapsFixed) {
   NgiSpecimen s = growNgiSpecimen();
   SimpleShearParams p = quickShear();
