@@ -80,7 +80,7 @@ Eigen::Matrix3d averageStress(const System& system, const Region& region) {
           for (std::int32_t k = wc.row_start[i]; k < wc.row_start[i + 1]; ++k) {
             const std::size_t e = static_cast<std::size_t>(k);
             if (!carriesForce(wc, e)) continue;
-            const WallGap gap = wallGap(walls[static_cast<std::size_t>(wc.wall[e])], xi, 0.0);
+            const WallGap gap = wallGap(walls[static_cast<std::size_t>(wc.wall[e])], xi, r[i], 0.0);
             const Eigen::Vector3d on_particle(-wc.force[0][e], -wc.force[1][e], -wc.force[2][e]);
             acc += (gap.distance * gap.normal) * on_particle.transpose();
           }

@@ -41,7 +41,7 @@ template <class Law>
   for (std::int32_t k = wc.row_start[i]; k < wc.row_start[i + 1]; ++k) {
     const std::size_t e = static_cast<std::size_t>(k);
     const Wall& wall = walls[static_cast<std::size_t>(wc.wall[e])];
-    const WallGap gap = wallGap(wall, xi, 0.0);
+    const WallGap gap = contactGap(walls, static_cast<std::size_t>(wc.wall[e]), xi, ri);
     if (!gap.applies || gap.distance >= ri) {
       // A candidate within the skin but not touching: no force, history forgotten.
       for (int q = 0; q < Law::kHistorySize; ++q) wc.history[static_cast<std::size_t>(q)][e] = 0.0;

@@ -220,8 +220,9 @@ double System::criticalTimeStep() const {
                     if (touching(i, j)) add(law.pairNormalStiffness(r[i], r[j]));
                   }
                   for (std::int32_t k = wall_contacts_.row_start[i]; k < wall_contacts_.row_start[i + 1]; ++k) {
-                    const Wall& w = walls_[static_cast<std::size_t>(wall_contacts_.wall[static_cast<std::size_t>(k)])];
-                    const WallGap gap = wallGap(w, particles_.position(i), 0.0);
+                    const std::size_t wi = static_cast<std::size_t>(wall_contacts_.wall[static_cast<std::size_t>(k)]);
+                    const Wall& w = walls_[wi];
+                    const WallGap gap = contactGap(walls_, wi, particles_.position(i), r[i]);
                     if (gap.applies && gap.distance < r[i]) add(law.wallNormalStiffness(r[i], w.stiffness));
                   }
                 }

@@ -10,7 +10,7 @@ namespace dem {
 
 namespace {
 
-constexpr std::uint32_t kSystemStateVersion = 1;
+constexpr std::uint32_t kSystemStateVersion = 2;  // 2: walls save their stack id
 // More history columns than any law could have: anything above is damage.
 constexpr std::uint64_t kMaxHistoryColumns = 64;
 
@@ -18,7 +18,7 @@ constexpr std::uint64_t kMaxHistoryColumns = 64;
 // on resume; a change of size catches most additions (not those that fit in
 // padding). The sizes are those of libstdc++ on x86-64.
 #if defined(__GLIBCXX__) && defined(__x86_64__)
-static_assert(sizeof(Wall) == 320, "Wall changed: save and load the new field below, then update this size");
+static_assert(sizeof(Wall) == 328, "Wall changed: save and load the new field below, then update this size");
 static_assert(sizeof(SystemParams) == 56, "SystemParams changed: save and load the new field below");
 static_assert(sizeof(MotionParams) == 40, "MotionParams changed: save and load the new field below");
 static_assert(sizeof(LinearSpringParams) == 56, "LinearSpringParams changed: save and load the new field below");
@@ -154,6 +154,7 @@ void transferWall(IO& io, W& w, std::size_t index) {
   io(p + "radius", w.radius);
   io(p + "z_min", w.z_min);
   io(p + "z_max", w.z_max);
+  io(p + "stack", w.stack);
   io(p + "stiffness", w.stiffness);
   io(p + "friction", w.friction);
   io(p + "velocity", w.velocity);

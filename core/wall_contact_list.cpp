@@ -9,7 +9,7 @@ void forEachWallInReach(const ParticleStore& p, std::span<const Wall> walls, dou
   const Eigen::Vector3d centre = p.position(i);
   const double r = p.radius()[i];
   for (std::size_t w = 0; w < walls.size(); ++w) {
-    const WallGap gap = wallGap(walls[w], centre, skin);
+    const WallGap gap = wallGap(walls[w], centre, r, skin);
     if (gap.applies && gap.distance < r + skin) visit(static_cast<std::int32_t>(w));
   }
 }

@@ -1,5 +1,6 @@
 #include "walls.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -53,6 +54,13 @@ Wall& Wall::boundedByRectangle(const Eigen::Vector3d& u, double half_u_m, const 
   return *this;
 }
 
+Wall& Wall::inStack(int stack_id) {
+  if (shape != WallShape::Cylinder) throw std::invalid_argument("wall '" + name + "': only cylinders form a stack");
+  if (stack_id < 0) throw std::invalid_argument("wall '" + name + "': a stack id must be >= 0");
+  stack = stack_id;
+  return *this;
+}
+
 void Wall::advance(double dt) {
   origin += velocity * dt;
   double travel = velocity.norm() * dt;
@@ -65,7 +73,7 @@ void Wall::advance(double dt) {
   travel_since_build += travel;
 }
 
-WallGap wallGap(const Wall& wall, const Eigen::Vector3d& centre, double reach) {
+WallGap wallGap(const Wall& wall, const Eigen::Vector3d& centre, double radius, double reach) {
   WallGap gap;
   gap.surface_velocity = wall.velocity;
   if (wall.shape == WallShape::Plane) {
@@ -82,17 +90,45 @@ WallGap wallGap(const Wall& wall, const Eigen::Vector3d& centre, double reach) {
     gap.applies = true;
     return gap;
   }
-  // Inside of a vertical cylinder.
-  if (centre.z() < wall.z_min - reach || centre.z() >= wall.z_max + reach) return gap;
+  // Inside of a vertical band: its face beside it, its rim above or below.
+  if (centre.z() < wall.z_min - radius - reach || centre.z() > wall.z_max + radius + reach) return gap;
   const double dx = centre.x() - wall.origin.x();
   const double dy = centre.y() - wall.origin.y();
   const double rho = std::sqrt(dx * dx + dy * dy);
   // A sphere exactly on the axis touches nothing; pick any direction to stay finite.
   const Eigen::Vector3d radial = rho > 0.0 ? Eigen::Vector3d(dx / rho, dy / rho, 0.0) : Eigen::Vector3d::UnitX();
-  gap.distance = wall.radius - rho;
-  gap.normal = radial;
   gap.surface_velocity = wall.velocity + wall.radial_velocity * radial;
   gap.applies = true;
+  const double z_rim = std::clamp(centre.z(), wall.z_min, wall.z_max);
+  const double dz = z_rim - centre.z();  // 0 beside the band
+  if (dz == 0.0) {
+    gap.distance = wall.radius - rho;
+    gap.normal = radial;
+  } else if (rho < wall.radius) {
+    // The inner edge of the rim, the closest point of the band.
+    const Eigen::Vector3d to_edge = (wall.radius - rho) * radial + Eigen::Vector3d(0.0, 0.0, dz);
+    gap.distance = to_edge.norm();
+    gap.normal = to_edge / gap.distance;
+  } else {
+    // Outside the radius (a neighbouring ring protrudes outwards here): the end face.
+    gap.distance = std::abs(dz);
+    gap.normal = Eigen::Vector3d(0.0, 0.0, dz > 0.0 ? 1.0 : -1.0);
+  }
+  return gap;
+}
+
+WallGap contactGap(std::span<const Wall> walls, std::size_t w, const Eigen::Vector3d& centre, double radius) {
+  WallGap gap = wallGap(walls[w], centre, radius, 0.0);
+  const int stack = walls[w].stack;
+  if (!gap.applies || stack < 0) return gap;
+  for (std::size_t o = 0; o < walls.size(); ++o) {
+    if (o == w || walls[o].stack != stack) continue;
+    const WallGap other = wallGap(walls[o], centre, radius, 0.0);
+    if (other.applies && (other.distance < gap.distance || (other.distance == gap.distance && o < w))) {
+      gap.applies = false;
+      return gap;
+    }
+  }
   return gap;
 }
 

@@ -1,12 +1,13 @@
 // Rigid walls: planes (infinite, or bounded to a disc or a rectangle) and the
 // inside of vertical cylinders (a full lateral wall, or a short ring of the NGI
-// stack). Walls move with a velocity set from outside (a protocol or a servo);
+// stack; rings of one stack form one surface). Walls move with a velocity set from outside (a protocol or a servo);
 // they are not integrated from forces. Each wall reports what the particles
 // exert on it.
 #pragma once
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -32,11 +33,17 @@ struct Wall {
   Eigen::Vector3d v_axis = Eigen::Vector3d::UnitY();
   double half_u = 0.0, half_v = 0.0;  // m
 
-  // Cylinder: radius and vertical extent. A sphere belongs to the cylinder when
-  // its centre height lies in [z_min, z_max): stacked rings sharing a boundary
-  // never both touch one sphere.
+  // Cylinder: a band of inner radius `radius` between z_min and z_max, solid
+  // outwards of it. A sphere whose centre lies beside the band touches its inner
+  // face; one above or below it touches its rim (the inner edge, or the end
+  // face when the centre is outside the radius).
   double radius = 0.0;                   // m
   double z_min = -1e300, z_max = 1e300;  // m
+  // Cylinders with the same stack id (>= 0) are one surface, as the rings of an
+  // NGI stack: a sphere touches it once, at the ring whose band is closest. When
+  // the rings are offset by shear, a sphere crossing from one ring to the next
+  // so meets the protruding rim first and the force stays continuous.
+  int stack = -1;
 
   // Contact material of the wall.
   double stiffness = 0.0;  // N/m, normal stiffness of the wall (see the contact law for its use)
@@ -65,6 +72,7 @@ struct Wall {
   Wall& withMaterial(double wall_stiffness, double wall_friction);
   Wall& boundedByDisc(double radius_m);
   Wall& boundedByRectangle(const Eigen::Vector3d& u, double half_u_m, const Eigen::Vector3d& v, double half_v_m);
+  Wall& inStack(int stack_id);
 
   // Moves the wall by one step of its velocities.
   void advance(double dt);
@@ -72,7 +80,7 @@ struct Wall {
 
 // Where a sphere touches a wall, if it is within reach.
 struct WallGap {
-  bool applies = false;   // the sphere's centre is inside the wall's extent
+  bool applies = false;   // the sphere is within the wall's extent (and, in a stack, this ring is the closest)
   double distance = 0.0;  // m, centre to wall surface (negative: centre beyond the wall)
   // Defined even when the wall does not apply, so that a law evaluated on a
   // non-contact multiplies finite numbers by zero.
@@ -80,6 +88,13 @@ struct WallGap {
   Eigen::Vector3d surface_velocity = Eigen::Vector3d::Zero();  // m/s, velocity of the wall surface at the contact
 };
 
-WallGap wallGap(const Wall& wall, const Eigen::Vector3d& centre, double reach);
+// The wall on its own: a sphere of `radius` at `centre`, counted within the
+// wall's extent when it could come within `reach` of touching (0 for contact).
+WallGap wallGap(const Wall& wall, const Eigen::Vector3d& centre, double radius, double reach);
+
+// The contact wall w makes with the sphere: wallGap, except that a ring of a
+// stack does not apply when another ring of the stack is closer (ties go to the
+// lower index, so the choice does not depend on the order of evaluation).
+WallGap contactGap(std::span<const Wall> walls, std::size_t w, const Eigen::Vector3d& centre, double radius);
 
 }  // namespace dem

@@ -60,7 +60,8 @@ NgiStack NgiStack::build(System& system, double radius, double height, int ring_
     const double z_hi = k == ring_count - 1 ? 3.0 * height : (k + 1) * ring_height;
     stack.rings.push_back(
         system.addWall(Wall::cylinder("ring" + std::to_string(k), Eigen::Vector3d::Zero(), radius, z_lo, z_hi)
-                           .withMaterial(ring_wall.stiffness, ring_wall.friction)));
+                           .withMaterial(ring_wall.stiffness, ring_wall.friction)
+                           .inStack(0)));
   }
   return stack;
 }

@@ -95,20 +95,74 @@ TEST(Walls, ShrinkingCylinderSqueezesASphere) {
 }
 
 TEST(Walls, StackedRingsShareNoSphere) {
-  // Two rings meeting at z = 1 mm: a sphere centred exactly there belongs to the
-  // upper ring only, so it is pushed once, not twice.
-  System s = makeSystem(sandLaw());
+  // Two aligned rings of one stack meeting at z = 1 mm: a sphere near the
+  // junction, on either side of it or on it, is pushed once, not twice.
   const double R = 2e-3, overlap = 2e-7;
-  s.addParticle({Eigen::Vector3d(R - kR + overlap, 0, 1e-3), kR, kDensity});
-  const std::size_t lower =
-      s.addWall(Wall::cylinder("ring0", Eigen::Vector3d::Zero(), R, 0.0, 1e-3).withMaterial(kWallStiffness, 0.0));
-  const std::size_t upper =
-      s.addWall(Wall::cylinder("ring1", Eigen::Vector3d::Zero(), R, 1e-3, 2e-3).withMaterial(kWallStiffness, 0.0));
-  s.computeForces();
   const double f = seriesStiffness(kR, kWallStiffness) * overlap;
-  EXPECT_EQ(s.walls()[lower].contact_count, 0);
-  EXPECT_EQ(s.walls()[upper].contact_count, 1);
-  EXPECT_NEAR(particleForce(s, 0).x(), -f, 1e-9 * f);
+  for (double z : {1e-3 - 0.5 * kR, 1e-3, 1e-3 + 0.5 * kR}) {
+    System s = makeSystem(sandLaw());
+    s.addParticle({Eigen::Vector3d(R - kR + overlap, 0, z), kR, kDensity});
+    const std::size_t lower = s.addWall(
+        Wall::cylinder("ring0", Eigen::Vector3d::Zero(), R, 0.0, 1e-3).withMaterial(kWallStiffness, 0.0).inStack(0));
+    const std::size_t upper = s.addWall(
+        Wall::cylinder("ring1", Eigen::Vector3d::Zero(), R, 1e-3, 2e-3).withMaterial(kWallStiffness, 0.0).inStack(0));
+    s.computeForces();
+    EXPECT_EQ(s.walls()[lower].contact_count + s.walls()[upper].contact_count, 1) << "z = " << z;
+    EXPECT_EQ(s.walls()[z < 1e-3 ? lower : upper].contact_count, z == 1e-3 ? 0 : 1) << "z = " << z;
+    EXPECT_NEAR((particleForce(s, 0) - Eigen::Vector3d(-f, 0, 0)).norm(), 0.0, 1e-9 * f) << "z = " << z;
+  }
+}
+
+TEST(Walls, ARingTouchesASphereAboveItWithItsRim) {
+  // A band on its own: a sphere whose centre is above the band meets its inner
+  // top edge, along the line from its centre to the edge.
+  const double R = 2e-3, top = 1e-3, gap = 0.6 * kR, rise = 0.5 * kR;
+  System s = makeSystem(sandLaw());
+  s.addParticle({Eigen::Vector3d(R - gap, 0, top + rise), kR, kDensity});
+  const std::size_t w =
+      s.addWall(Wall::cylinder("ring", Eigen::Vector3d::Zero(), R, 0.0, top).withMaterial(kWallStiffness, 0.0));
+  s.computeForces();
+  const Eigen::Vector3d to_edge(gap, 0.0, -rise);
+  const double f = seriesStiffness(kR, kWallStiffness) * (kR - to_edge.norm());
+  EXPECT_EQ(s.walls()[w].contact_count, 1);
+  EXPECT_NEAR((particleForce(s, 0) + f * to_edge.normalized()).norm(), 0.0, 1e-9 * f);
+}
+
+TEST(Walls, ASphereCrossingBetweenOffsetRingsFeelsAContinuousForce) {
+  // Sheared NGI rings are offset: here the upper ring sits 0.2 radii towards -x,
+  // so at +x it protrudes and at -x the lower ring does. A sphere pressed into
+  // the upper ring and moved down across the junction goes under the lip at +x
+  // and meets the lower ring at -x; neither may happen all at once. (When a
+  // sphere belonged to the ring its centre was in, the force jumped by
+  // k * offset at the junction.)
+  const double R = 2e-3, junction = 1e-3, offset = 0.2 * kR, overlap = 0.05 * kR;
+  const double k = seriesStiffness(kR, kWallStiffness);
+  for (double side : {1.0, -1.0}) {
+    const double upper_face = R - side * offset;  // distance of the upper ring's face from the z axis
+    const double x = side * (upper_face - kR + overlap);
+    std::vector<double> force;
+    const int positions = 1000;
+    for (int q = 0; q <= positions; ++q) {
+      const double z = junction + kR * (1.0 - 1.5 * static_cast<double>(q) / positions);  // from r above to r/2 below
+      System s = makeSystem(sandLaw());
+      s.addParticle({Eigen::Vector3d(x, 0, z), kR, kDensity});
+      s.addWall(Wall::cylinder("ring0", Eigen::Vector3d::Zero(), R, 0.0, junction)
+                    .withMaterial(kWallStiffness, 0.0)
+                    .inStack(0));
+      s.addWall(Wall::cylinder("ring1", Eigen::Vector3d(-offset, 0, 0), R, junction, 2e-3)
+                    .withMaterial(kWallStiffness, 0.0)
+                    .inStack(0));
+      s.computeForces();
+      force.push_back(particleForce(s, 0).norm());
+    }
+    double largest_jump = 0.0;
+    for (std::size_t q = 1; q < force.size(); ++q) largest_jump = std::max(largest_jump, std::abs(force[q] - force[q - 1]));
+    const double end_overlap = side > 0 ? 0.0 : overlap + offset;  // under the lip, or pressed into the lower ring
+    EXPECT_NEAR(force.front(), k * overlap, 1e-9 * k * overlap) << "side " << side;
+    EXPECT_NEAR(force.back(), k * end_overlap, 1e-9 * k * overlap) << "side " << side;
+    // No step of 1.5e-3 radii changes the force by 1 % of k * offset.
+    EXPECT_LT(largest_jump, 0.01 * k * offset) << "side " << side;
+  }
 }
 
 TEST(Walls, TranslatingRingPushesASphereAhead) {
