@@ -1,7 +1,8 @@
-# Google Benchmark suite (issue 3): the race configuration, its passes, and a size sweep.
+# Google Benchmark suite (issue 3): the race configuration, its passes, a size sweep, and the lab apparatus.
 find_package(benchmark REQUIRED)
 
 add_executable(dem_bench
+  bench_apparatus.cpp
   bench_main.cpp
   bench_passes.cpp
   bench_step.cpp

@@ -15,5 +15,6 @@ std::int64_t iterationsFor(double particles, double cost_in_steps = 1.0, std::in
 void registerStepBenchmarks();
 void registerPassBenchmarks();
 void registerSweepBenchmarks();
+void registerApparatusBenchmarks();
 
 }  // namespace dem::bench

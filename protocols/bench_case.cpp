@@ -4,7 +4,7 @@
 
 namespace dem {
 
-System makeBenchSystem(const Packing& packing, const BenchCaseParams& params) {
+System makeBenchParticles(const Packing& packing, const BenchCaseParams& params) {
   LinearSpringParams law;
   law.stiffness_mode = LinearSpringParams::StiffnessMode::Constant;
   law.constant_normal_stiffness = params.stiffness;
@@ -24,7 +24,11 @@ System makeBenchSystem(const Packing& packing, const BenchCaseParams& params) {
     p.density = params.density;
     system.addParticle(p);
   }
+  return system;
+}
 
+System makeBenchSystem(const Packing& packing, const BenchCaseParams& params) {
+  System system = makeBenchParticles(packing, params);
   const Eigen::Vector3d& lo = packing.box.lo;
   const Eigen::Vector3d& hi = packing.box.hi;
   auto add = [&](const char* name, const Eigen::Vector3d& point, const Eigen::Vector3d& normal) {

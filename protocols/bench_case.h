@@ -22,6 +22,10 @@ struct BenchCaseParams {
 // also builds the neighbour lists once).
 System makeBenchSystem(const Packing& packing, const BenchCaseParams& params = {});
 
+// The same contact law and particles, with no walls and no time step yet: for
+// benchmarks that put the spheres in another container.
+System makeBenchParticles(const Packing& packing, const BenchCaseParams& params = {});
+
 // Index of the moving top wall (z = zhi) in a bench system's walls().
 inline constexpr std::size_t kBenchTopWall = 5;
 
