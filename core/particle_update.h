@@ -32,16 +32,58 @@ struct ParticleKernelView {
   const PairResult* slot;
 };
 
+inline std::span<const std::int32_t> wallRow(const WallContactList& wc, std::size_t i) {
+  return {wc.wall.data() + wc.row_start[i], static_cast<std::size_t>(wc.row_start[i + 1] - wc.row_start[i])};
+}
+
+template <int kHistorySize>
+bool holdsHistory(const WallContactList& wc, std::size_t e) {
+  for (int q = 0; q < kHistorySize; ++q)
+    if (wc.history[static_cast<std::size_t>(q)][e] != 0.0) return true;
+  return false;
+}
+
+// A ring stack is one surface: when the ring a sphere touches changes, the
+// tangential spring goes with it (the law turns it into the new tangent plane)
+// instead of starting again from zero at every ring junction.
+template <int kHistorySize>
+void handStackHistoryOn(std::span<const Wall> walls, WallContactList& wc, std::size_t i, const Eigen::Vector3d& xi,
+                        double ri) {
+  const std::span<const std::int32_t> row = wallRow(wc, i);
+  const std::size_t first = static_cast<std::size_t>(wc.row_start[i]);
+  for (std::size_t a = 0; a < row.size(); ++a) {
+    const std::size_t from = first + a;
+    const Wall& wall = walls[static_cast<std::size_t>(row[a])];
+    if (wall.stack < 0 || !holdsHistory<kHistorySize>(wc, from)) continue;
+    const WallGap still = contactGap(walls, row, static_cast<std::size_t>(row[a]), xi, ri);
+    if (still.applies && still.distance < ri) continue;
+    for (std::size_t b = 0; b < row.size(); ++b) {
+      const std::size_t to = first + b;
+      if (b == a || walls[static_cast<std::size_t>(row[b])].stack != wall.stack) continue;
+      const WallGap now = contactGap(walls, row, static_cast<std::size_t>(row[b]), xi, ri);
+      if (!now.applies || now.distance >= ri || holdsHistory<kHistorySize>(wc, to)) continue;
+      for (int q = 0; q < kHistorySize; ++q) {
+        auto& column = wc.history[static_cast<std::size_t>(q)];
+        column[to] = column[from];
+        column[from] = 0.0;
+      }
+      break;
+    }
+  }
+}
+
 // Wall contacts of particle i: adds their force and torque, and records what
 // each contact does to its wall. Kept out of line: most particles touch no wall.
 template <class Law>
 [[gnu::noinline]] void addWallContacts(const Law& law, std::span<const Wall> walls, WallContactList& wc, std::size_t i,
                                        const Eigen::Vector3d& xi, const Eigen::Vector3d& vi, const Eigen::Vector3d& wi,
                                        double ri, double inv_mi, double dt, Eigen::Vector3d& f, Eigen::Vector3d& t) {
+  const std::span<const std::int32_t> row = wallRow(wc, i);
+  if (row.size() > 1) handStackHistoryOn<Law::kHistorySize>(walls, wc, i, xi, ri);
   for (std::int32_t k = wc.row_start[i]; k < wc.row_start[i + 1]; ++k) {
     const std::size_t e = static_cast<std::size_t>(k);
     const Wall& wall = walls[static_cast<std::size_t>(wc.wall[e])];
-    const WallGap gap = contactGap(walls, static_cast<std::size_t>(wc.wall[e]), xi, ri);
+    const WallGap gap = contactGap(walls, row, static_cast<std::size_t>(wc.wall[e]), xi, ri);
     if (!gap.applies || gap.distance >= ri) {
       // A candidate within the skin but not touching: no force, history forgotten.
       for (int q = 0; q < Law::kHistorySize; ++q) wc.history[static_cast<std::size_t>(q)][e] = 0.0;

@@ -117,11 +117,13 @@ WallGap wallGap(const Wall& wall, const Eigen::Vector3d& centre, double radius, 
   return gap;
 }
 
-WallGap contactGap(std::span<const Wall> walls, std::size_t w, const Eigen::Vector3d& centre, double radius) {
+WallGap contactGap(std::span<const Wall> walls, std::span<const std::int32_t> candidates, std::size_t w,
+                   const Eigen::Vector3d& centre, double radius) {
   WallGap gap = wallGap(walls[w], centre, radius, 0.0);
   const int stack = walls[w].stack;
   if (!gap.applies || stack < 0) return gap;
-  for (std::size_t o = 0; o < walls.size(); ++o) {
+  for (const std::int32_t candidate : candidates) {
+    const std::size_t o = static_cast<std::size_t>(candidate);
     if (o == w || walls[o].stack != stack) continue;
     const WallGap other = wallGap(walls[o], centre, radius, 0.0);
     if (other.applies && (other.distance < gap.distance || (other.distance == gap.distance && o < w))) {

@@ -93,8 +93,12 @@ struct WallGap {
 WallGap wallGap(const Wall& wall, const Eigen::Vector3d& centre, double radius, double reach);
 
 // The contact wall w makes with the sphere: wallGap, except that a ring of a
-// stack does not apply when another ring of the stack is closer (ties go to the
-// lower index, so the choice does not depend on the order of evaluation).
-WallGap contactGap(std::span<const Wall> walls, std::size_t w, const Eigen::Vector3d& centre, double radius);
+// stack does not apply when another ring of the stack among `candidates` (the
+// sphere's wall entries, which hold every wall it touches) is closer. Ties go to
+// the lower wall index, so the choice does not depend on the order of entries.
+// The distance to a union of rings is the least of theirs, so the force stays
+// continuous; in the corner under a protruding rim only the deeper ring pushes.
+WallGap contactGap(std::span<const Wall> walls, std::span<const std::int32_t> candidates, std::size_t w,
+                   const Eigen::Vector3d& centre, double radius);
 
 }  // namespace dem

@@ -160,8 +160,35 @@ TEST(Walls, ASphereCrossingBetweenOffsetRingsFeelsAContinuousForce) {
     const double end_overlap = side > 0 ? 0.0 : overlap + offset;  // under the lip, or pressed into the lower ring
     EXPECT_NEAR(force.front(), k * overlap, 1e-9 * k * overlap) << "side " << side;
     EXPECT_NEAR(force.back(), k * end_overlap, 1e-9 * k * overlap) << "side " << side;
-    // No step of 1.5e-3 radii changes the force by 1 % of k * offset.
-    EXPECT_LT(largest_jump, 0.01 * k * offset) << "side " << side;
+    // The distance to the rings changes no faster than the centre moves, so no
+    // step changes the force by more than k * step (the old rule: k * offset).
+    const double step = 1.5 * kR / positions;
+    EXPECT_LE(largest_jump, k * step * (1.0 + 1e-9)) << "side " << side;
+  }
+}
+
+TEST(Walls, ASphereKeepsItsTangentialSpringFromRingToRing) {
+  // Frictional aligned rings moving up past a fixed sphere pressed into them:
+  // the junction passes the sphere's centre before the contact slips, and the
+  // tangential force goes on rising at ks u across it (a stack is one surface).
+  const double mu = 0.3, overlap = 1e-7, u = 1e-3, dt = 5e-8, R = 2e-3, junction = 1e-3;
+  const double kn = seriesStiffness(kR, kWallStiffness), fn = kn * overlap;
+  const int slip = static_cast<int>(mu * fn / (kn * u * dt));
+  const double crossing_rise = 0.5 * slip * u * dt;  // the junction reaches the centre half way to slip
+  System s = makeSystem(sandLaw());
+  s.addParticle({Eigen::Vector3d(R - kR + overlap, 0, junction + crossing_rise), kR, kDensity, Eigen::Vector3d::Zero(),
+                 flag::kFixed});
+  const std::size_t lower =
+      s.addWall(Wall::cylinder("ring0", Eigen::Vector3d::Zero(), R, 0.0, junction).withMaterial(kWallStiffness, mu).inStack(0));
+  const std::size_t upper =
+      s.addWall(Wall::cylinder("ring1", Eigen::Vector3d::Zero(), R, junction, 2e-3).withMaterial(kWallStiffness, mu).inStack(0));
+  for (std::size_t w : {lower, upper}) s.walls()[w].velocity = Eigen::Vector3d(0, 0, u);
+  s.setTimeStep(dt);
+  for (int step = 1; step < slip - 2; ++step) {
+    s.step();
+    EXPECT_NEAR(particleForce(s, 0).z(), kn * u * step * dt, 1e-9 * fn) << "step " << step;
+    if (std::abs(step - slip / 2) > 1)  // which ring touches, away from the crossing itself
+      EXPECT_EQ(s.walls()[step < slip / 2 ? upper : lower].contact_count, 1) << "step " << step;
   }
 }
 
