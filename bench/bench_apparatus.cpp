@@ -4,6 +4,7 @@
 // packing, so its structure is that of a real packing; the top platen descends
 // as in the race deck, and the rings shear (top ring fastest), so the cost of
 // the curved walls and of the ring stack's one contact per sphere is timed.
+#include <algorithm>
 #include <cmath>
 #include <map>
 #include <memory>
@@ -35,8 +36,9 @@ Packing specimenPacking(Apparatus a) {
   const ApparatusSize size = sizeOf(a);
   const Packing& source = benchPacking(30000);
   const double source_side = source.box.hi.x() - source.box.lo.x();
-  const double side = 2.0 * size.radius + 1e-3;  // the larger extent is the diameter or, for the triaxial, the height
-  const double cube = std::max(side, size.height + 1e-3);
+  // A cube 1 mm larger than the apparatus's larger extent (its height for the
+  // triaxial cell, its diameter for the NGI device).
+  const double cube = std::max(2.0 * size.radius, size.height) + 1e-3;
   const double scale = cube / source_side;
   const Packing tiled = tiledPacking(source, static_cast<std::size_t>(30000.0 * scale * scale * scale * 1.05));
   const Eigen::Vector3d shift(-(tiled.box.lo.x() + tiled.box.hi.x()) / 2, -(tiled.box.lo.y() + tiled.box.hi.y()) / 2,

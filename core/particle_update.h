@@ -32,10 +32,6 @@ struct ParticleKernelView {
   const PairResult* slot;
 };
 
-inline std::span<const std::int32_t> wallRow(const WallContactList& wc, std::size_t i) {
-  return {wc.wall.data() + wc.row_start[i], static_cast<std::size_t>(wc.row_start[i + 1] - wc.row_start[i])};
-}
-
 template <int kHistorySize>
 bool holdsHistory(const WallContactList& wc, std::size_t e) {
   for (int q = 0; q < kHistorySize; ++q)
@@ -49,7 +45,7 @@ bool holdsHistory(const WallContactList& wc, std::size_t e) {
 template <int kHistorySize>
 void handStackHistoryOn(std::span<const Wall> walls, WallContactList& wc, std::size_t i, const Eigen::Vector3d& xi,
                         double ri) {
-  const std::span<const std::int32_t> row = wallRow(wc, i);
+  const std::span<const std::int32_t> row = wc.row(i);
   const std::size_t first = static_cast<std::size_t>(wc.row_start[i]);
   for (std::size_t a = 0; a < row.size(); ++a) {
     const std::size_t from = first + a;
@@ -78,7 +74,7 @@ template <class Law>
 [[gnu::noinline]] void addWallContacts(const Law& law, std::span<const Wall> walls, WallContactList& wc, std::size_t i,
                                        const Eigen::Vector3d& xi, const Eigen::Vector3d& vi, const Eigen::Vector3d& wi,
                                        double ri, double inv_mi, double dt, Eigen::Vector3d& f, Eigen::Vector3d& t) {
-  const std::span<const std::int32_t> row = wallRow(wc, i);
+  const std::span<const std::int32_t> row = wc.row(i);
   if (row.size() > 1) handStackHistoryOn<Law::kHistorySize>(walls, wc, i, xi, ri);
   for (std::int32_t k = wc.row_start[i]; k < wc.row_start[i + 1]; ++k) {
     const std::size_t e = static_cast<std::size_t>(k);

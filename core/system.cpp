@@ -222,10 +222,7 @@ double System::criticalTimeStep() const {
                   for (std::int32_t k = wall_contacts_.row_start[i]; k < wall_contacts_.row_start[i + 1]; ++k) {
                     const std::size_t wi = static_cast<std::size_t>(wall_contacts_.wall[static_cast<std::size_t>(k)]);
                     const Wall& w = walls_[wi];
-                    const std::span<const std::int32_t> row(
-                        wall_contacts_.wall.data() + wall_contacts_.row_start[i],
-                        static_cast<std::size_t>(wall_contacts_.row_start[i + 1] - wall_contacts_.row_start[i]));
-                    const WallGap gap = contactGap(walls_, row, wi, particles_.position(i), r[i]);
+                    const WallGap gap = contactGap(walls_, wall_contacts_.row(i), wi, particles_.position(i), r[i]);
                     if (gap.applies && gap.distance < r[i]) add(law.wallNormalStiffness(r[i], w.stiffness));
                   }
                 }

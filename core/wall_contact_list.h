@@ -26,6 +26,10 @@ struct WallContactList {
   AlignedVector<double> normal_force;  // N, pressing on the wall
 
   std::size_t size() const { return wall.size(); }
+  // The wall indices of particle i's entries.
+  std::span<const std::int32_t> row(std::size_t i) const {
+    return {wall.data() + row_start[i], static_cast<std::size_t>(row_start[i + 1] - row_start[i])};
+  }
 };
 
 // Lists, for every particle, the walls whose surface is within skin of its

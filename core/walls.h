@@ -1,8 +1,8 @@
 // Rigid walls: planes (infinite, or bounded to a disc or a rectangle) and the
 // inside of vertical cylinders (a full lateral wall, or a short ring of the NGI
-// stack; rings of one stack form one surface). Walls move with a velocity set from outside (a protocol or a servo);
-// they are not integrated from forces. Each wall reports what the particles
-// exert on it.
+// stack; the rings of one stack form one surface). Walls move with a velocity
+// set from outside (a protocol or a servo); they are not integrated from
+// forces. Each wall reports what the particles exert on it.
 #pragma once
 
 #include <Eigen/Core>

@@ -187,8 +187,9 @@ TEST(Walls, ASphereKeepsItsTangentialSpringFromRingToRing) {
   for (int step = 1; step < slip - 2; ++step) {
     s.step();
     EXPECT_NEAR(particleForce(s, 0).z(), kn * u * step * dt, 1e-9 * fn) << "step " << step;
-    if (std::abs(step - slip / 2) > 1)  // which ring touches, away from the crossing itself
+    if (std::abs(step - slip / 2) > 1) {  // which ring touches, away from the crossing itself
       EXPECT_EQ(s.walls()[step < slip / 2 ? upper : lower].contact_count, 1) << "step " << step;
+    }
   }
 }
 
