@@ -24,8 +24,13 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 
 # Flags every target shares. -fno-math-errno lets g++ vectorise loops that call sqrt
 # (PERF-NOTES.md); it changes no result, only drops the errno write.
+# -fno-trapping-math lets it if-convert a division that a select guards (the
+# contact law's slip scale, the pair normal): without it the pair loop stays
+# scalar on every CPU without AVX-512 masks (AVX2: 2.0x slower pair pass on a
+# Zen 3). It changes no result either: no code here traps on, or reads, the
+# floating-point exception flags.
 add_library(dem_flags INTERFACE)
-target_compile_options(dem_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -fno-math-errno)
+target_compile_options(dem_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -fno-math-errno -fno-trapping-math)
 # Eigen's own 2-wide SSE packets inside Vector3d block g++ from vectorising the
 # kernels across contacts, which is the vectorisation that pays.
 target_compile_definitions(dem_flags INTERFACE EIGEN_DONT_VECTORIZE)
