@@ -26,9 +26,11 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 # (PERF-NOTES.md); it changes no result, only drops the errno write.
 # -fno-trapping-math lets it if-convert a division that a select guards (the
 # contact law's slip scale, the pair normal): without it the pair loop stays
-# scalar on every CPU without AVX-512 masks (AVX2: 2.0x slower pair pass on a
-# Zen 3). It changes no result either: no code here traps on, or reads, the
-# floating-point exception flags.
+# scalar on every CPU without AVX-512 masks (AVX2: a 2.4x slower pair pass on a
+# Zen 3, docs/performance.md). Nothing here enables or reads the floating-point
+# exception flags. Results stay bitwise the same on 1, 2 or 4 threads (tested);
+# against a build without the flag they may differ in the last bits, as with
+# any change in what vectorises.
 add_library(dem_flags INTERFACE)
 target_compile_options(dem_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -fno-math-errno -fno-trapping-math)
 # Eigen's own 2-wide SSE packets inside Vector3d block g++ from vectorising the
