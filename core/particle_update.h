@@ -111,22 +111,20 @@ template <class Law>
   }
 }
 
-// One block of particles; returns its largest squared displacement since the build.
+// Gathers the force and torque on every particle of [begin, end) from its pair
+// slots (in a fixed order) and its wall contacts, into the force and torque
+// columns. Scalar: the rows have different lengths.
 template <class Law>
-double particleBlock(const Law& law, const MotionParams motion, std::span<const Wall> walls, WallContactList& wc,
-                     const ParticleKernelView v, std::size_t begin, std::size_t end) {
-  double *x = v.x, *y = v.y, *z = v.z, *vx = v.vx, *vy = v.vy, *vz = v.vz, *wx = v.wx, *wy = v.wy, *wz = v.wz;
+void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wall> walls, WallContactList& wc,
+                  const ParticleKernelView& v, std::size_t begin, std::size_t end) {
+  const double *x = v.x, *y = v.y, *z = v.z, *vx = v.vx, *vy = v.vy, *vz = v.vz, *wx = v.wx, *wy = v.wy, *wz = v.wz;
   double *fx = v.fx, *fy = v.fy, *fz = v.fz, *tx = v.tx, *ty = v.ty, *tz = v.tz;
-  const double *rad = v.rad, *mass = v.mass, *inv_m = v.inv_m, *inv_i = v.inv_i;
-  const double *rx = v.rx, *ry = v.ry, *rz = v.rz;
-  const std::uint32_t* flags = v.flags;
+  const double *rad = v.rad, *mass = v.mass, *inv_m = v.inv_m;
   const std::int32_t *row = v.row, *partner_start = v.partner_start, *partner_slot = v.partner_slot;
   const std::int32_t* wall_row = wc.row_start.data();
   const PairResult* slot = v.slot;
-  const double dt = motion.dt, alpha = motion.local_damping;
   const double gx = motion.gravity.x(), gy = motion.gravity.y(), gz = motion.gravity.z();
 
-  double max_d2 = 0.0;
   for (std::size_t i = begin; i < end; ++i) {
     double f0 = mass[i] * gx, f1 = mass[i] * gy, f2 = mass[i] * gz;
     double a0 = 0.0, a1 = 0.0, a2 = 0.0;
@@ -144,35 +142,61 @@ double particleBlock(const Law& law, const MotionParams motion, std::span<const 
     Eigen::Vector3d t = rad[i] * Eigen::Vector3d(a0, a1, a2);
     if (wall_row[i] != wall_row[i + 1])
       addWallContacts(law, walls, wc, i, {x[i], y[i], z[i]}, {vx[i], vy[i], vz[i]}, {wx[i], wy[i], wz[i]}, rad[i],
-                      inv_m[i], dt, f, t);
-
+                      inv_m[i], motion.dt, f, t);
     fx[i] = f.x(), fy[i] = f.y(), fz[i] = f.z();
     tx[i] = t.x(), ty[i] = t.y(), tz[i] = t.z();
-
-    const std::uint32_t fl = flags[i];
-    if (fl & flag::kFixed) {
-      vx[i] = vy[i] = vz[i] = 0.0;
-      wx[i] = wy[i] = wz[i] = 0.0;
-    } else {
-      const double im = inv_m[i] * dt;
-      vx[i] += locallyDamped(f.x(), vx[i], alpha) * im;
-      vy[i] += locallyDamped(f.y(), vy[i], alpha) * im;
-      vz[i] += locallyDamped(f.z(), vz[i], alpha) * im;
-      x[i] += vx[i] * dt;
-      y[i] += vy[i] * dt;
-      z[i] += vz[i] * dt;
-      // Locked rotation as a factor, not a branch: half the particles of a
-      // study may be locked, in random order.
-      const double spin_free = (fl & flag::kRotationLocked) ? 0.0 : 1.0;
-      const double ii = inv_i[i] * dt;
-      wx[i] = spin_free * (wx[i] + locallyDamped(t.x(), wx[i], alpha) * ii);
-      wy[i] = spin_free * (wy[i] + locallyDamped(t.y(), wy[i], alpha) * ii);
-      wz[i] = spin_free * (wz[i] + locallyDamped(t.z(), wz[i], alpha) * ii);
-    }
-    const double dx = x[i] - rx[i], dy = y[i] - ry[i], dz = z[i] - rz[i];
-    max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
   }
+}
+
+// Advances the particles of [begin, end) by one step from the gathered force
+// and torque; returns their largest squared displacement since the build.
+// Branch-free (flags become factors), so the loop vectorises.
+inline double advanceParticles(const MotionParams& motion, const ParticleKernelView& v, std::size_t begin,
+                               std::size_t end) {
+  double *x = v.x, *y = v.y, *z = v.z, *vx = v.vx, *vy = v.vy, *vz = v.vz, *wx = v.wx, *wy = v.wy, *wz = v.wz;
+  const double *fx = v.fx, *fy = v.fy, *fz = v.fz, *tx = v.tx, *ty = v.ty, *tz = v.tz;
+  const double *inv_m = v.inv_m, *inv_i = v.inv_i, *rx = v.rx, *ry = v.ry, *rz = v.rz;
+  const std::uint32_t* flags = v.flags;
+  const double dt = motion.dt, alpha = motion.local_damping;
+
+  // The squared displacements go to a buffer and their maximum is taken after
+  // the loop: a max reduction of doubles would keep the loop from vectorising.
+  double d2[kBlockSize];
+  const std::size_t n = end - begin;
+#pragma GCC ivdep
+  for (std::size_t m = 0; m < n; ++m) {
+    const std::size_t i = begin + m;
+    const std::uint32_t fl = flags[i];
+    // A fixed particle keeps zero velocity and so stays where it is.
+    const double moves = (fl & flag::kFixed) ? 0.0 : 1.0;
+    // Locked rotation is also a factor: half the particles of a study may be
+    // locked, in random order.
+    const double spins = (fl & (flag::kFixed | flag::kRotationLocked)) ? 0.0 : 1.0;
+    const double im = inv_m[i] * dt;
+    vx[i] = moves * (vx[i] + locallyDamped(fx[i], vx[i], alpha) * im);
+    vy[i] = moves * (vy[i] + locallyDamped(fy[i], vy[i], alpha) * im);
+    vz[i] = moves * (vz[i] + locallyDamped(fz[i], vz[i], alpha) * im);
+    x[i] += vx[i] * dt;
+    y[i] += vy[i] * dt;
+    z[i] += vz[i] * dt;
+    const double ii = inv_i[i] * dt;
+    wx[i] = spins * (wx[i] + locallyDamped(tx[i], wx[i], alpha) * ii);
+    wy[i] = spins * (wy[i] + locallyDamped(ty[i], wy[i], alpha) * ii);
+    wz[i] = spins * (wz[i] + locallyDamped(tz[i], wz[i], alpha) * ii);
+    const double dx = x[i] - rx[i], dy = y[i] - ry[i], dz = z[i] - rz[i];
+    d2[m] = dx * dx + dy * dy + dz * dz;
+  }
+  double max_d2 = 0.0;
+  for (std::size_t m = 0; m < n; ++m) max_d2 = std::max(max_d2, d2[m]);
   return max_d2;
+}
+
+// One block of particles; returns its largest squared displacement since the build.
+template <class Law>
+double particleBlock(const Law& law, const MotionParams motion, std::span<const Wall> walls, WallContactList& wc,
+                     const ParticleKernelView v, std::size_t begin, std::size_t end) {
+  gatherForces(law, motion, walls, wc, v, begin, end);
+  return advanceParticles(motion, v, begin, end);
 }
 
 }  // namespace detail

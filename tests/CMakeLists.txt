@@ -33,7 +33,8 @@ add_dependencies(run_tests dem)
 gtest_discover_tests(run_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 
 # `dem run`'s porosity control on a quick specimen and the quick cases of
-# cases/quick/: a few minutes, label "slow".
+# cases/quick/: a few minutes, label "slow". The slow tests carry a high COST
+# so that a fresh ctest (no timings yet) starts them first and -j2 overlaps them.
 add_executable(run_slow_tests test_run_porosity.cpp)
 target_link_libraries(run_slow_tests PRIVATE dem_protocols GTest::gtest_main)
 target_compile_definitions(run_slow_tests PRIVATE DEM_BINARY="$<TARGET_FILE:dem>"
@@ -41,7 +42,7 @@ target_compile_definitions(run_slow_tests PRIVATE DEM_BINARY="$<TARGET_FILE:dem>
                                                   DEM_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_dependencies(run_slow_tests dem)
 gtest_discover_tests(run_slow_tests DISCOVERY_TIMEOUT 60
-                     PROPERTIES TIMEOUT 1800 LABELS slow ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+                     PROPERTIES TIMEOUT 1800 LABELS slow COST 1000 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 
 # Whole lab tests on quick specimens: a minute of simulation, so they carry the
 # label "slow" and run only in the Release pass of scripts/test.
@@ -55,7 +56,7 @@ foreach(suite core_tests protocol_tests results_tests)
   gtest_discover_tests(${suite} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 endforeach()
 gtest_discover_tests(protocol_slow_tests DISCOVERY_TIMEOUT 60
-                     PROPERTIES TIMEOUT 1800 LABELS slow ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
+                     PROPERTIES TIMEOUT 1800 LABELS slow COST 1000 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 
 # `dem sweep`: expansion and refusals, and whole sweeps of a tiny case through
 # the built binary (killed and resumed, and under GNU parallel when installed).

@@ -7,8 +7,8 @@
 
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <sstream>
+#include <string>
 
 #include "results_file.h"
 
@@ -108,23 +108,36 @@ TEST(RunPorosity, DeletionMeetsTheTargetAtTheConsolidationStress) {
 
 // Every quick case in cases/quick/ runs to a complete result that reports the
 // specimen (N, porosity, coordination, fabric) and the test's own metrics.
-TEST(RunQuickCases, EachRunsToACompleteResult) {
-  const std::map<std::string, std::string> metric_of_test = {
-      {"cdss_quick", "ue_1"}, {"sdss_quick", "peak_shear_stress"}, {"triaxial_quick", "peak_deviator_stress"}};
-  for (const auto& [name, metric] : metric_of_test) {
-    const fs::path dir = fs::path(DEM_TEST_OUTPUT_DIR) / "quick_cases" / name;
-    fs::remove_all(dir);
-    const fs::path case_file = fs::path(DEM_SOURCE_DIR) / "cases" / "quick" / (name + ".toml");
-    const std::string cmd = std::string("OMP_WAIT_POLICY=PASSIVE '") + DEM_BINARY + "' run '" + case_file.string() +
-                            "' --out '" + dir.string() + "' 2>/dev/null >/dev/null";
-    const int status = std::system(cmd.c_str());
-    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << name;
-    const ResultFile r = readResultFile(dir / "result.h5");
-    EXPECT_GT(summaryValue(r, "particles"), 300.0) << name;
-    EXPECT_GT(summaryValue(r, "coordination"), 3.0) << name;
-    // The fabric tensor's trace is 1 by definition.
-    EXPECT_NEAR(summaryValue(r, "fabric_xx") + summaryValue(r, "fabric_yy") + summaryValue(r, "fabric_zz"), 1.0, 1e-9)
-        << name;
-    EXPECT_GT(summaryValue(r, metric), 0.0) << name;
-  }
+// One test per case, so ctest runs them side by side.
+struct QuickCase {
+  std::string name;    // cases/quick/<name>.toml
+  std::string metric;  // a summary value the lab test itself reports
+};
+
+// Printed by gtest as the case's name, not its bytes.
+void PrintTo(const QuickCase& q, std::ostream* os) { *os << q.name; }
+
+class RunQuickCases : public ::testing::TestWithParam<QuickCase> {};
+
+TEST_P(RunQuickCases, RunsToACompleteResult) {
+  const QuickCase& q = GetParam();
+  const fs::path dir = fs::path(DEM_TEST_OUTPUT_DIR) / "quick_cases" / q.name;
+  fs::remove_all(dir);
+  const fs::path case_file = fs::path(DEM_SOURCE_DIR) / "cases" / "quick" / (q.name + ".toml");
+  const std::string cmd = std::string("OMP_WAIT_POLICY=PASSIVE '") + DEM_BINARY + "' run '" + case_file.string() +
+                          "' --out '" + dir.string() + "' 2>/dev/null >/dev/null";
+  const int status = std::system(cmd.c_str());
+  ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0);
+  const ResultFile r = readResultFile(dir / "result.h5");
+  EXPECT_GT(summaryValue(r, "particles"), 300.0);
+  EXPECT_GT(summaryValue(r, "coordination"), 3.0);
+  // The fabric tensor's trace is 1 by definition.
+  EXPECT_NEAR(summaryValue(r, "fabric_xx") + summaryValue(r, "fabric_yy") + summaryValue(r, "fabric_zz"), 1.0, 1e-9);
+  EXPECT_GT(summaryValue(r, q.metric), 0.0);
 }
+
+INSTANTIATE_TEST_SUITE_P(EachCase, RunQuickCases,
+                         ::testing::Values(QuickCase{"cdss_quick", "ue_1"},
+                                           QuickCase{"sdss_quick", "peak_shear_stress"},
+                                           QuickCase{"triaxial_quick", "peak_deviator_stress"}),
+                         [](const ::testing::TestParamInfo<QuickCase>& param) { return param.param.name; });
