@@ -22,6 +22,7 @@ void rebuildBenchmark(benchmark::State& state, std::int64_t n, std::int64_t thre
     system.updateNeighbours();
   });
   setParticleCounters(state, system.particles().size(), loop_s);
+  state.counters["candidates"] = static_cast<double>(system.candidates().size());
   state.counters["pairs"] = static_cast<double>(system.pairs().size());
 }
 
@@ -36,7 +37,8 @@ void pairPassBenchmark(benchmark::State& state, std::int64_t n, std::int64_t thr
       system.law());
   setParticleCounters(state, system.particles().size(), loop_s);
   const double pair_evaluations = static_cast<double>(system.pairs().size()) * static_cast<double>(state.iterations());
-  state.counters["pairs"] = static_cast<double>(system.pairs().size());
+  state.counters["candidates"] = static_cast<double>(system.candidates().size());
+  state.counters["pairs"] = static_cast<double>(system.pairs().size());  // the force list, what is evaluated
   state.counters["ns_per_pair"] = pair_evaluations > 0.0 ? 1e9 * loop_s / pair_evaluations : 0.0;
 }
 

@@ -13,6 +13,7 @@ void stepBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads
   const double loop_s = timedLoop(state, [&] { system.step(); });
   setParticleCounters(state, system.particles().size(), loop_s);
   state.counters["rebuilds"] = static_cast<double>(system.rebuildCount() - 1);
+  state.counters["refreshes"] = static_cast<double>(system.refreshCount());
 }
 
 }  // namespace

@@ -39,8 +39,7 @@ std::int32_t findSlot(const PairList& list, std::int32_t lo, std::int32_t hi) {
 
 }  // namespace
 
-void buildPairList(const ParticleStore& particles, const CellGrid& grid, double skin, int history_size,
-                   std::span<const std::int32_t> new_to_old, const PairList& previous, PairList& out) {
+void buildCandidateList(const ParticleStore& particles, const CellGrid& grid, double skin, CandidateList& out) {
   const std::size_t n = particles.size();
   const std::ptrdiff_t nn = static_cast<std::ptrdiff_t>(n);
 
@@ -66,6 +65,45 @@ void buildPairList(const ParticleStore& particles, const CellGrid& grid, double 
     });
     std::sort(out.second.begin() + begin, out.second.begin() + slot);
   }
+}
+
+void buildPairList(const ParticleStore& particles, const CandidateList& candidates, double gap, int history_size,
+                   std::span<const std::int32_t> new_to_old, const PairList& previous, PairList& out) {
+  const std::size_t n = particles.size();
+  const std::ptrdiff_t nn = static_cast<std::ptrdiff_t>(n);
+  const double *x = particles.pos(0), *y = particles.pos(1), *z = particles.pos(2), *r = particles.radius();
+  auto close = [&](std::size_t k) {
+    const std::size_t i = static_cast<std::size_t>(candidates.first[k]);
+    const std::size_t j = static_cast<std::size_t>(candidates.second[k]);
+    const double dx = x[j] - x[i], dy = y[j] - y[i], dz = z[j] - z[i];
+    const double reach = r[i] + r[j] + gap;
+    return dx * dx + dy * dy + dz * dz < reach * reach;
+  };
+
+  // Pass 1: count each row's close candidates. Pass 2: copy them, in order.
+  out.row_start.assign(n + 1, 0);
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t i = 0; i < nn; ++i) {
+    std::int32_t count = 0;
+    for (std::int32_t k = candidates.row_start[static_cast<std::size_t>(i)];
+         k < candidates.row_start[static_cast<std::size_t>(i) + 1]; ++k)
+      count += close(static_cast<std::size_t>(k)) ? 1 : 0;
+    out.row_start[static_cast<std::size_t>(i) + 1] = count;
+  }
+  for (std::size_t i = 0; i < n; ++i) out.row_start[i + 1] += out.row_start[i];
+  const std::size_t pairs = static_cast<std::size_t>(out.row_start[n]);
+  out.first.resize(pairs);
+  out.second.resize(pairs);
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t i = 0; i < nn; ++i) {
+    std::size_t slot = static_cast<std::size_t>(out.row_start[static_cast<std::size_t>(i)]);
+    for (std::int32_t k = candidates.row_start[static_cast<std::size_t>(i)];
+         k < candidates.row_start[static_cast<std::size_t>(i) + 1]; ++k) {
+      if (!close(static_cast<std::size_t>(k))) continue;
+      out.first[slot] = static_cast<std::int32_t>(i);
+      out.second[slot++] = candidates.second[static_cast<std::size_t>(k)];
+    }
+  }
 
   // Carry the history over. A pair whose members swapped order sees the
   // relative displacement from the other side, so its history changes sign.
@@ -75,8 +113,10 @@ void buildPairList(const ParticleStore& particles, const CellGrid& grid, double 
     const std::ptrdiff_t np = static_cast<std::ptrdiff_t>(pairs);
 #pragma omp parallel for schedule(static)
     for (std::ptrdiff_t k = 0; k < np; ++k) {
-      const std::int32_t oa = new_to_old[static_cast<std::size_t>(out.first[static_cast<std::size_t>(k)])];
-      const std::int32_t ob = new_to_old[static_cast<std::size_t>(out.second[static_cast<std::size_t>(k)])];
+      const std::int32_t a = out.first[static_cast<std::size_t>(k)];
+      const std::int32_t b = out.second[static_cast<std::size_t>(k)];
+      const std::int32_t oa = new_to_old.empty() ? a : new_to_old[static_cast<std::size_t>(a)];
+      const std::int32_t ob = new_to_old.empty() ? b : new_to_old[static_cast<std::size_t>(b)];
       if (oa < 0 || ob < 0) continue;
       const std::int32_t old_slot = findSlot(previous, std::min(oa, ob), std::max(oa, ob));
       if (old_slot < 0) continue;

@@ -1,6 +1,10 @@
-// The Verlet half neighbour list: every pair of particles (i, j), i < j, whose
-// surfaces are closer than the skin, stored once, with the contact's history
-// and its force in the pair's own slot.
+// The neighbour lists, in two levels. The candidate list holds every pair of
+// particles (i, j), i < j, whose surfaces were closer than the skin at the last
+// cell search. The force list, refreshed from it far more often, holds those
+// closer than a much smaller gap, each stored once with the contact's history
+// and its force in the pair's own slot. Only force-list pairs are evaluated:
+// in a dense packing under the usual skin most candidates are not touching,
+// and a vectorised kernel pays as much for them as for a contact.
 //
 // Force accumulation is lock-free by design: the pair pass writes each pair's
 // force into its slot, and each particle then gathers its own slots, first as
@@ -27,6 +31,15 @@ struct PairResult {
   double arm[3];
 };
 
+// Pairs found by the cell search, in rows of their first particle; each row
+// ascending in the second.
+struct CandidateList {
+  AlignedVector<std::int32_t> first, second;
+  AlignedVector<std::int32_t> row_start;  // n + 1
+
+  std::size_t size() const { return first.size(); }
+};
+
 struct PairList {
   // Slot k holds the pair (first[k], second[k]), first < second.
   AlignedVector<std::int32_t> first, second;
@@ -47,10 +60,15 @@ struct PairList {
   }
 };
 
-// Builds the list from particles already in grid order, and carries every
-// contact history over from `previous`. new_to_old maps each current particle
-// index to its index when `previous` was built (-1: a particle with no past).
-void buildPairList(const ParticleStore& particles, const CellGrid& grid, double skin, int history_size,
+// Every pair within `skin` (a gap between surfaces, m), from particles already
+// in grid order.
+void buildCandidateList(const ParticleStore& particles, const CellGrid& grid, double skin, CandidateList& out);
+
+// The force list: the candidates whose surfaces are closer than `gap` (m),
+// in candidate order, with every contact history carried over from
+// `previous`. new_to_old maps each current particle index to its index when
+// `previous` was built (-1: a particle with no past); empty: the same order.
+void buildPairList(const ParticleStore& particles, const CandidateList& candidates, double gap, int history_size,
                    std::span<const std::int32_t> new_to_old, const PairList& previous, PairList& out);
 
 }  // namespace dem

@@ -18,7 +18,7 @@
 namespace dem {
 
 struct ReferencePositions {
-  AlignedVector<double> x[3];  // positions at the last neighbour build, m
+  AlignedVector<double> x[3];  // positions at a neighbour build, m
 };
 
 namespace detail {

@@ -11,6 +11,8 @@ namespace dem {
 
 System::System(ContactLaw law, SystemParams params) : law_(std::move(law)), params_(params) {
   if (!(params_.skin > 0.0)) throw std::invalid_argument("neighbour skin must be positive (m)");
+  if (!(params_.force_gap_fraction > 0.0 && params_.force_gap_fraction <= 1.0))
+    throw std::invalid_argument("force list gap fraction must be in (0, 1] (a fraction of the skin)");
   if (!(params_.mass_scale >= 1.0)) throw std::invalid_argument("mass scale must be >= 1");
   if (!(params_.local_damping >= 0.0 && params_.local_damping < 1.0))
     throw std::invalid_argument("local damping coefficient must be in [0, 1)");
@@ -49,6 +51,7 @@ void System::setLaw(ContactLaw law) {
   const bool same_history = historySize(law) == historySize(law_);
   law_ = std::move(law);
   if (!same_history) {
+    candidates_ = CandidateList{};
     pairs_ = PairList{};
     wall_contacts_ = WallContactList{};
   }
@@ -80,17 +83,28 @@ double System::maxRadius() const {
   return r_max;
 }
 
+// The candidates (and the wall contacts, built with the same skin) hold while
+// no particle can have moved half the skin since the cell search.
 bool System::neighboursStale() const {
   if (rebuild_requested_) return true;
   const double half_skin = 0.5 * params_.skin;
-  if (max_displacement2_ > half_skin * half_skin) return true;
+  if (travel_before_refresh_ + std::sqrt(max_displacement2_) > half_skin) return true;
   for (const Wall& w : walls_)
     if (w.travel_since_build > half_skin) return true;
   return false;
 }
 
+bool System::forceListStale() const {
+  const double half_gap = 0.5 * forceGap();
+  return max_displacement2_ > half_gap * half_gap;
+}
+
 void System::updateNeighbours() {
-  if (neighboursStale()) rebuild();
+  if (neighboursStale()) {
+    rebuild();
+  } else if (forceListStale()) {
+    refreshForceList();
+  }
 }
 
 void System::rebuild() {
@@ -107,21 +121,53 @@ void System::rebuild() {
   }
 
   const int h = historySize(law_);
+  buildCandidateList(particles_, grid_, params_.skin, candidates_);
   PairList fresh_pairs;
-  buildPairList(particles_, grid_, params_.skin, h, new_to_old, pairs_, fresh_pairs);
+  buildPairList(particles_, candidates_, forceGap(), h, new_to_old, pairs_, fresh_pairs);
   pairs_ = std::move(fresh_pairs);
   WallContactList fresh_walls;
   buildWallContactList(particles_, walls_, params_.skin, h, new_to_old, wall_contacts_, fresh_walls);
   wall_contacts_ = std::move(fresh_walls);
 
-  for (int c = 0; c < 3; ++c) reference_.x[c].assign(particles_.pos(c), particles_.pos(c) + n);
+  for (int c = 0; c < 3; ++c) {
+    reference_.x[c].assign(particles_.pos(c), particles_.pos(c) + n);
+    search_positions_.x[c].assign(particles_.pos(c), particles_.pos(c) + n);
+  }
   index_at_build_.resize(n);
   for (std::size_t i = 0; i < n; ++i) index_at_build_[i] = static_cast<std::int32_t>(i);
   for (Wall& w : walls_) w.travel_since_build = 0.0;
   max_displacement2_ = 0.0;
+  travel_before_refresh_ = 0.0;
   rebuild_requested_ = false;
   ++rebuilds_;
   if (auto_dt_safety_ > 0.0) motion_.dt = auto_dt_safety_ * criticalTimeStep();
+}
+
+// The particles are in the order of the last cell search; only the force list
+// and the positions it was built at change.
+void System::refreshForceList() {
+  const std::size_t n = particles_.size();
+  const double *x = particles_.pos(0), *y = particles_.pos(1), *z = particles_.pos(2);
+  const double *sx = search_positions_.x[0].data(), *sy = search_positions_.x[1].data(),
+               *sz = search_positions_.x[2].data();
+  const double travel2 = reduceBlocks(
+      n, 0.0,
+      [&](std::size_t begin, std::size_t end) {
+        double m = 0.0;
+        for (std::size_t i = begin; i < end; ++i) {
+          const double dx = x[i] - sx[i], dy = y[i] - sy[i], dz = z[i] - sz[i];
+          m = std::max(m, dx * dx + dy * dy + dz * dz);
+        }
+        return m;
+      },
+      [](double a, double b) { return std::max(a, b); });
+  travel_before_refresh_ = std::sqrt(travel2);
+  PairList fresh_pairs;
+  buildPairList(particles_, candidates_, forceGap(), historySize(law_), {}, pairs_, fresh_pairs);
+  pairs_ = std::move(fresh_pairs);
+  for (int c = 0; c < 3; ++c) reference_.x[c].assign(particles_.pos(c), particles_.pos(c) + n);
+  max_displacement2_ = 0.0;
+  ++refreshes_;
 }
 
 void System::reduceWallForces() {
@@ -250,6 +296,7 @@ std::size_t System::memoryBytes() const {
   ParticleStore& store = const_cast<ParticleStore&>(particles_);
   for (std::size_t c = 0; c < store.columnCount(); ++c) b += bytesOf(store.rawColumn(c));
   b += bytesOf(store.rawFlags()) + bytesOf(store.rawIds());
+  b += bytesOf(candidates_.first) + bytesOf(candidates_.second) + bytesOf(candidates_.row_start);
   b += bytesOf(pairs_.first) + bytesOf(pairs_.second) + bytesOf(pairs_.row_start) + bytesOf(pairs_.partner_start) +
        bytesOf(pairs_.partner_slot) + bytesOf(pairs_.result);
   for (const auto& h : pairs_.history) b += bytesOf(h);
@@ -257,7 +304,8 @@ std::size_t System::memoryBytes() const {
        bytesOf(wall_contacts_.normal_force);
   for (const auto& h : wall_contacts_.history) b += bytesOf(h);
   for (int c = 0; c < 3; ++c)
-    b += bytesOf(wall_contacts_.force[c]) + bytesOf(wall_contacts_.moment[c]) + bytesOf(reference_.x[c]);
+    b += bytesOf(wall_contacts_.force[c]) + bytesOf(wall_contacts_.moment[c]) + bytesOf(reference_.x[c]) +
+         bytesOf(search_positions_.x[c]);
   b += bytesOf(index_at_build_) + grid_.memoryBytes();
   return b;
 }

@@ -27,7 +27,11 @@ class TimeStepError : public std::runtime_error {
 };
 
 struct SystemParams {
-  double skin = 0.0;                                  // m, Verlet skin: pairs within this gap are listed
+  double skin = 0.0;  // m, Verlet skin: pairs within this gap are candidates
+  // The force list's gap as a fraction of the skin, in (0, 1]: candidates
+  // closer than it are evaluated, and the list is refreshed from the
+  // candidates when a particle has moved half of it. 1: every candidate.
+  double force_gap_fraction = 0.2;
   double mass_scale = 1.0;                            // density scaling factor for inertia (1: none), -
   double local_damping = 0.0;                         // PFC local damping coefficient alpha, -
   Eigen::Vector3d gravity = Eigen::Vector3d::Zero();  // m/s^2
@@ -82,13 +86,17 @@ class System {
   }
   double time() const { return time_; }
   std::uint64_t stepCount() const { return steps_; }
+  // Cell searches (rebuilds of the candidate list) and refreshes of the force list from it.
   std::uint64_t rebuildCount() const { return rebuilds_; }
+  std::uint64_t refreshCount() const { return refreshes_; }
 
   // --- State for measurements and output.
   // True when the neighbour lists describe the present particles (no edit,
   // addition or deletion since the last build). Measurements require it.
   bool neighboursCurrent() const { return !rebuild_requested_; }
+  // The force list: every touching pair is in it (see pair_list.h).
   const PairList& pairs() const { return pairs_; }
+  const CandidateList& candidates() const { return candidates_; }
   const WallContactList& wallContacts() const { return wall_contacts_; }
   // Brings the neighbour lists up to date now (a step does this by itself).
   void updateNeighbours();
@@ -108,8 +116,11 @@ class System {
   friend void loadSystemState(System& s, StateReader& in);
 
   bool neighboursStale() const;
+  bool forceListStale() const;
+  double forceGap() const { return params_.force_gap_fraction * params_.skin; }
   void revalidateTimeStep();
   void rebuild();
+  void refreshForceList();
   void reduceWallForces();
   double maxRadius() const;
 
@@ -119,17 +130,25 @@ class System {
   ParticleStore particles_;
   std::vector<Wall> walls_;
   CellGrid grid_;
+  CandidateList candidates_;
   PairList pairs_;
   WallContactList wall_contacts_;
-  ReferencePositions reference_;
+  ReferencePositions reference_;  // positions at the last force-list build
   // Index at the last build of each current particle (-1: added since).
   AlignedVector<std::int32_t> index_at_build_;
   bool rebuild_requested_ = true;
+  // Largest squared displacement of a particle since the force list was built, m^2.
   double max_displacement2_ = 0.0;
+  // Positions at the cell search, and the largest displacement from them at
+  // the last force-list refresh (m): the candidates hold while that plus the
+  // displacement since the refresh stays below half the skin.
+  ReferencePositions search_positions_;
+  double travel_before_refresh_ = 0.0;
   double auto_dt_safety_ = 0.0;  // > 0: automatic time step
   double time_ = 0.0;
   std::uint64_t steps_ = 0;
   std::uint64_t rebuilds_ = 0;
+  std::uint64_t refreshes_ = 0;
 };
 
 }  // namespace dem

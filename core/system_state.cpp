@@ -10,7 +10,7 @@ namespace dem {
 
 namespace {
 
-constexpr std::uint32_t kSystemStateVersion = 2;  // 2: walls save their stack id
+constexpr std::uint32_t kSystemStateVersion = 3;  // 2: walls save their stack id; 3: the two-level neighbour lists
 // More history columns than any law could have: anything above is damage.
 constexpr std::uint64_t kMaxHistoryColumns = 64;
 
@@ -19,12 +19,12 @@ constexpr std::uint64_t kMaxHistoryColumns = 64;
 // padding). The sizes are those of libstdc++ on x86-64.
 #if defined(__GLIBCXX__) && defined(__x86_64__)
 static_assert(sizeof(Wall) == 328, "Wall changed: save and load the new field below, then update this size");
-static_assert(sizeof(SystemParams) == 56, "SystemParams changed: save and load the new field below");
+static_assert(sizeof(SystemParams) == 64, "SystemParams changed: save and load the new field below");
 static_assert(sizeof(MotionParams) == 40, "MotionParams changed: save and load the new field below");
 static_assert(sizeof(LinearSpringParams) == 56, "LinearSpringParams changed: save and load the new field below");
 static_assert(sizeof(PairList) == 168, "PairList changed: save and load the new array below");
 static_assert(sizeof(WallContactList) == 264, "WallContactList changed: save and load the new array below");
-static_assert(sizeof(System) == 1064,
+static_assert(sizeof(System) == 1232,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 
@@ -41,8 +41,10 @@ struct Clock {
   double time = 0.0;
   std::uint64_t steps = 0;
   std::uint64_t rebuilds = 0;
+  std::uint64_t refreshes = 0;
   double auto_dt_safety = 0.0;
   double max_displacement2 = 0.0;
+  double travel_before_refresh = 0.0;
   bool rebuild_requested = true;
 };
 
@@ -115,6 +117,7 @@ void transferLinearSpring(IO& io, P& p) {
 template <class IO, class P>
 void transferParams(IO& io, P& p) {
   io("params.skin", p.skin);
+  io("params.force_gap_fraction", p.force_gap_fraction);
   io("params.mass_scale", p.mass_scale);
   io("params.local_damping", p.local_damping);
   io("params.gravity", p.gravity);
@@ -133,8 +136,10 @@ void transferClock(IO& io, C& c) {
   io("clock.time", c.time);
   io("clock.steps", c.steps);
   io("clock.rebuilds", c.rebuilds);
+  io("clock.refreshes", c.refreshes);
   io("clock.auto_dt_safety", c.auto_dt_safety);
   io("neighbours.max_displacement2", c.max_displacement2);
+  io("neighbours.travel_before_refresh", c.travel_before_refresh);
   io("neighbours.rebuild_requested", c.rebuild_requested);
 }
 
@@ -168,6 +173,13 @@ void transferWall(IO& io, W& w, std::size_t index) {
 }
 
 template <class IO, class L>
+void transferCandidates(IO& io, L& candidates) {
+  io("candidates.first", candidates.first);
+  io("candidates.second", candidates.second);
+  io("candidates.row_start", candidates.row_start);
+}
+
+template <class IO, class L>
 void transferPairs(IO& io, L& pairs) {
   io("pairs.first", pairs.first);
   io("pairs.second", pairs.second);
@@ -191,10 +203,13 @@ void transferWallContacts(IO& io, L& wc) {
 }
 
 template <class IO, class R, class I>
-void transferBuildState(IO& io, R& reference, I& index_at_build) {
+void transferBuildState(IO& io, R& reference, R& search_positions, I& index_at_build) {
   io("neighbours.reference.x", reference.x[0]);
   io("neighbours.reference.y", reference.x[1]);
   io("neighbours.reference.z", reference.x[2]);
+  io("neighbours.search_positions.x", search_positions.x[0]);
+  io("neighbours.search_positions.y", search_positions.x[1]);
+  io("neighbours.search_positions.z", search_positions.x[2]);
   io("neighbours.index_at_build", index_at_build);
 }
 
@@ -277,7 +292,8 @@ void checkHistory(const std::string& what, const std::vector<AlignedVector<doubl
 std::size_t rowsOf(const AlignedVector<std::int32_t>& start) { return start.empty() ? 0 : start.size() - 1; }
 
 void checkParams(const SystemParams& p) {
-  if (!(p.skin > 0.0) || !(p.mass_scale >= 1.0) || !(p.local_damping >= 0.0 && p.local_damping < 1.0))
+  if (!(p.skin > 0.0) || !(p.force_gap_fraction > 0.0 && p.force_gap_fraction <= 1.0) || !(p.mass_scale >= 1.0) ||
+      !(p.local_damping >= 0.0 && p.local_damping < 1.0))
     inconsistent("system parameters out of range");
 }
 
@@ -303,7 +319,14 @@ void saveSystemState(const System& s, StateWriter& out) {
   std::visit([&](const auto& law) { writeLaw(io, law); }, s.law_);
   transferParams(io, s.params_);
   transferMotion(io, s.motion_);
-  const Clock clock{s.time_, s.steps_, s.rebuilds_, s.auto_dt_safety_, s.max_displacement2_, s.rebuild_requested_};
+  const Clock clock{s.time_,
+                    s.steps_,
+                    s.rebuilds_,
+                    s.refreshes_,
+                    s.auto_dt_safety_,
+                    s.max_displacement2_,
+                    s.travel_before_refresh_,
+                    s.rebuild_requested_};
   transferClock(io, clock);
 
   out.write("walls.count", static_cast<std::uint64_t>(s.walls_.size()));
@@ -322,9 +345,10 @@ void saveSystemState(const System& s, StateWriter& out) {
   }
   out.write("particles.next_id", p.nextId());
 
+  transferCandidates(io, s.candidates_);
   transferPairs(io, s.pairs_);
   transferWallContacts(io, s.wall_contacts_);
-  transferBuildState(io, s.reference_, s.index_at_build_);
+  transferBuildState(io, s.reference_, s.search_positions_, s.index_at_build_);
 }
 
 void loadSystemState(System& s, StateReader& in) {
@@ -365,13 +389,15 @@ void loadSystemState(System& s, StateReader& in) {
   }
   particles.setNextId(in.read<std::int64_t>("particles.next_id"));
 
+  CandidateList candidates;
+  transferCandidates(io, candidates);
   PairList pairs;
   transferPairs(io, pairs);
   WallContactList contacts;
   transferWallContacts(io, contacts);
-  ReferencePositions reference;
+  ReferencePositions reference, search_positions;
   AlignedVector<std::int32_t> index_at_build;
-  transferBuildState(io, reference, index_at_build);
+  transferBuildState(io, reference, search_positions, index_at_build);
 
   // Consistency. Lists not rebuilt since particles changed describe the
   // particles of the last build, whose count is their row count.
@@ -379,6 +405,13 @@ void loadSystemState(System& s, StateReader& in) {
   const std::size_t n = particles.size();
   const int h = historySize(law);
   const bool current = !clock.rebuild_requested;
+
+  const std::size_t candidate_count = candidates.first.size();
+  const std::size_t candidate_rows = rowsOf(candidates.row_start);
+  checkSize("candidates.second", candidates.second.size(), candidate_count);
+  checkOffsets("candidates.row_start", candidates.row_start, candidate_rows, candidate_count);
+  checkRange("candidates.first", candidates.first, 0, static_cast<std::int64_t>(candidate_rows));
+  checkRange("candidates.second", candidates.second, 0, static_cast<std::int64_t>(candidate_rows));
 
   const std::size_t slots = pairs.first.size();
   const std::size_t pair_rows = rowsOf(pairs.row_start);
@@ -413,9 +446,13 @@ void loadSystemState(System& s, StateReader& in) {
   checkRange("neighbours.index_at_build", index_at_build, -1, old_rows);
   if (current) {
     // The next step may use the lists as they are.
+    checkSize("candidates.row_start rows", candidate_rows, n);
     checkSize("pairs.row_start rows", pair_rows, n);
     checkSize("wall_contacts.row_start rows", contact_rows, n);
-    for (int c = 0; c < 3; ++c) checkSize("neighbours.reference", reference.x[c].size(), n);
+    for (int c = 0; c < 3; ++c) {
+      checkSize("neighbours.reference", reference.x[c].size(), n);
+      checkSize("neighbours.search_positions", search_positions.x[c].size(), n);
+    }
   }
 
   // Commit: moves only, nothing below throws.
@@ -424,15 +461,19 @@ void loadSystemState(System& s, StateReader& in) {
   s.motion_ = motion;
   s.particles_ = std::move(particles);
   s.walls_ = std::move(walls);
+  s.candidates_ = std::move(candidates);
   s.pairs_ = std::move(pairs);
   s.wall_contacts_ = std::move(contacts);
   s.reference_ = std::move(reference);
+  s.search_positions_ = std::move(search_positions);
   s.index_at_build_ = std::move(index_at_build);
   s.time_ = clock.time;
   s.steps_ = clock.steps;
   s.rebuilds_ = clock.rebuilds;
+  s.refreshes_ = clock.refreshes;
   s.auto_dt_safety_ = clock.auto_dt_safety;
   s.max_displacement2_ = clock.max_displacement2;
+  s.travel_before_refresh_ = clock.travel_before_refresh;
   s.rebuild_requested_ = clock.rebuild_requested;
 }
 

@@ -26,12 +26,13 @@ BenchResult runBench(const std::string& packing_path, std::uint64_t steps, int t
   // The first neighbour build (and the first touch of every array) happens
   // above; the timed loop holds only steps, as in the peers' "Loop time".
   system.updateNeighbours();
-  const std::uint64_t rebuilds_before = system.rebuildCount();
+  const std::uint64_t rebuilds_before = system.rebuildCount(), refreshes_before = system.refreshCount();
   const auto t0 = std::chrono::steady_clock::now();
   for (std::uint64_t s = 0; s < steps; ++s) system.step();
   const auto t1 = std::chrono::steady_clock::now();
   r.loop_s = std::chrono::duration<double>(t1 - t0).count();
   r.rebuilds = system.rebuildCount() - rebuilds_before;
+  r.refreshes = system.refreshCount() - refreshes_before;
 
   r.contacts_per_particle_end = contactsPerParticle(system);
   r.memory_bytes = system.memoryBytes();
@@ -43,10 +44,11 @@ std::string formatBenchResult(const BenchResult& r) {
   std::snprintf(buf, sizeof buf,
                 "particles: %zu\nsteps: %llu\nthreads: %d\nloop_s: %.4f\nparticle_steps_per_s: %.4e\n"
                 "ns_per_particle_step: %.3f\ncontacts_per_particle_start: %.4f\ncontacts_per_particle_end: %.4f\n"
-                "rebuilds: %llu\nbytes_per_particle: %.1f\nbuild: %s\n",
+                "rebuilds: %llu\nrefreshes: %llu\nbytes_per_particle: %.1f\nbuild: %s\n",
                 r.particles, static_cast<unsigned long long>(r.steps), r.threads, r.loop_s, r.particleStepsPerSecond(),
                 r.nsPerParticleStep(), r.contacts_per_particle_start, r.contacts_per_particle_end,
-                static_cast<unsigned long long>(r.rebuilds), r.bytesPerParticle(), r.build.c_str());
+                static_cast<unsigned long long>(r.rebuilds), static_cast<unsigned long long>(r.refreshes),
+                r.bytesPerParticle(), r.build.c_str());
   return buf;
 }
 
@@ -60,6 +62,7 @@ nlohmann::json toJson(const BenchResult& r) {
           {"contacts_per_particle_start", r.contacts_per_particle_start},
           {"contacts_per_particle_end", r.contacts_per_particle_end},
           {"rebuilds", r.rebuilds},
+          {"refreshes", r.refreshes},
           {"bytes_per_particle", r.bytesPerParticle()},
           {"build", r.build}};
 }

@@ -14,7 +14,8 @@ struct BenchResult {
   double loop_s = 0.0;  // s, wall-clock time of the step loop
   double contacts_per_particle_start = 0.0;
   double contacts_per_particle_end = 0.0;
-  std::uint64_t rebuilds = 0;    // neighbour rebuilds inside the timed loop
+  std::uint64_t rebuilds = 0;    // cell searches (candidate list) inside the timed loop
+  std::uint64_t refreshes = 0;   // force-list refreshes from the candidates inside the timed loop
   std::size_t memory_bytes = 0;  // particles, neighbour lists, wall contacts, cell grid at the end
   std::string build;
 

@@ -638,12 +638,15 @@ TEST(CheckpointState, ADifferentWallCountRefusesTheLoadAndLeavesTheSystemAlone) 
 // naming a particle that does not exist) is refused before anything changes,
 // rather than read out of bounds at the next step.
 TEST(CheckpointState, InconsistentContentIsRefusedBeforeItChangesTheSystem) {
-  std::string bytes = saveToString(buildSmallBox());
-  const std::int32_t far = 1 << 20;
-  std::memcpy(bytes.data() + elementsOf(bytes, "pairs.second"), &far, sizeof far);
-  resealChecksum(bytes);
-  System s = buildBox(sandLaw());
-  EXPECT_STATE_ERROR(loadFromString(s, bytes), "checkpoint engine state is inconsistent: pairs.second[0]");
-  EXPECT_EQ(s.particles().size(), static_cast<std::size_t>(kPerSide * kPerSide * kPerSide));
-  EXPECT_EQ(s.stepCount(), 0u);
+  // A particle index far out of range, in either level of the neighbour lists.
+  for (const std::string block : {"pairs.second", "candidates.second"}) {
+    std::string bytes = saveToString(buildSmallBox());
+    const std::int32_t far = 1 << 20;
+    std::memcpy(bytes.data() + elementsOf(bytes, block), &far, sizeof far);
+    resealChecksum(bytes);
+    System s = buildBox(sandLaw());
+    EXPECT_STATE_ERROR(loadFromString(s, bytes), "checkpoint engine state is inconsistent: " + block + "[0]");
+    EXPECT_EQ(s.particles().size(), static_cast<std::size_t>(kPerSide * kPerSide * kPerSide));
+    EXPECT_EQ(s.stepCount(), 0u);
+  }
 }

@@ -1,7 +1,9 @@
-// The cell list and Verlet list against an O(N^2) search.
+// The cell list and the two-level Verlet list (candidates within the skin, the
+// force list within a fraction of it) against an O(N^2) search.
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstring>
 #include <set>
 #include <utility>
 
@@ -14,10 +16,10 @@ namespace {
 
 using IdPair = std::pair<std::int64_t, std::int64_t>;
 
-std::set<IdPair> listedPairs(const System& s) {
+template <class List>
+std::set<IdPair> listedPairs(const System& s, const List& list) {
   const ParticleStore& p = s.particles();
   std::set<IdPair> out;
-  const PairList& list = s.pairs();
   for (std::size_t k = 0; k < list.size(); ++k) {
     const std::int64_t a = p.ids()[list.first[k]], b = p.ids()[list.second[k]];
     out.insert({std::min(a, b), std::max(a, b)});
@@ -39,15 +41,25 @@ std::set<IdPair> bruteForcePairs(const System& s, double skin) {
   return out;
 }
 
-void expectListIsWellFormed(const System& s) {
-  const PairList& list = s.pairs();
-  const std::size_t n = s.particles().size();
+// Rows of the first member, each ascending in the second.
+template <class List>
+void expectRowsAreWellFormed(const List& list, std::size_t n) {
   ASSERT_EQ(list.row_start.size(), n + 1);
   for (std::size_t i = 0; i < n; ++i)
     for (std::int32_t k = list.row_start[i]; k < list.row_start[i + 1]; ++k) {
       EXPECT_EQ(list.first[static_cast<std::size_t>(k)], static_cast<std::int32_t>(i));
       EXPECT_GT(list.second[static_cast<std::size_t>(k)], static_cast<std::int32_t>(i));
+      if (k > list.row_start[i]) {
+        EXPECT_GT(list.second[static_cast<std::size_t>(k)], list.second[static_cast<std::size_t>(k) - 1]);
+      }
     }
+}
+
+void expectListIsWellFormed(const System& s) {
+  const PairList& list = s.pairs();
+  const std::size_t n = s.particles().size();
+  expectRowsAreWellFormed(s.candidates(), n);
+  expectRowsAreWellFormed(list, n);
   // The transpose names every slot exactly once, under its second member.
   std::vector<int> seen(list.size(), 0);
   for (std::size_t j = 0; j < n; ++j)
@@ -68,9 +80,13 @@ TEST_P(NeighbourSearch, MatchesBruteForceBeforeAndAfterReordering) {
   System s = makeSystem(sandLaw(), skin);
   // About 3000 polydisperse spheres (Rmax/Rmin = 2) at a packing-like density.
   addRandomCloud(s, 3000, r_min, Eigen::Vector3d::Zero(), Eigen::Vector3d(5e-3, 5e-3, 5e-3), GetParam());
+  const double gap = s.params().force_gap_fraction * skin;
   const std::set<IdPair> expected = bruteForcePairs(s, skin);  // file order
-  s.updateNeighbours();                                        // sorts by cell, then lists
-  EXPECT_EQ(listedPairs(s), expected);
+  const std::set<IdPair> expected_close = bruteForcePairs(s, gap);
+  ASSERT_LT(expected_close.size(), expected.size());
+  s.updateNeighbours();  // sorts by cell, then lists
+  EXPECT_EQ(listedPairs(s, s.candidates()), expected);
+  EXPECT_EQ(listedPairs(s, s.pairs()), expected_close);
   expectListIsWellFormed(s);
   // The store really was reordered, and the ids travelled with the particles.
   bool reordered = false;
@@ -85,7 +101,8 @@ TEST_P(NeighbourSearch, MatchesBruteForceBeforeAndAfterReordering) {
     for (int c = 0; c < 3; ++c) s.particles().pos(c)[i] += rng.uniform(-1e-4, 1e-4);
   s.invalidateNeighbours();
   s.updateNeighbours();
-  EXPECT_EQ(listedPairs(s), bruteForcePairs(s, skin));
+  EXPECT_EQ(listedPairs(s, s.candidates()), bruteForcePairs(s, skin));
+  EXPECT_EQ(listedPairs(s, s.pairs()), bruteForcePairs(s, gap));
   expectListIsWellFormed(s);
 }
 
@@ -103,7 +120,8 @@ TEST(NeighbourSearchHashed, FarFlungParticlesUseTheHashAndStayExact) {
   CellGrid probe;
   probe.build(s.particles().pos(0), s.particles().pos(1), s.particles().pos(2), s.particles().size(), 4 * r_min + skin);
   EXPECT_TRUE(probe.hashed());
-  EXPECT_EQ(listedPairs(s), bruteForcePairs(s, skin));
+  EXPECT_EQ(listedPairs(s, s.candidates()), bruteForcePairs(s, skin));
+  EXPECT_EQ(listedPairs(s, s.pairs()), bruteForcePairs(s, s.params().force_gap_fraction * skin));
   expectListIsWellFormed(s);
 }
 
@@ -118,4 +136,78 @@ TEST(NeighbourSearch, RebuildsOnlyWhenHalfTheSkinIsUsed) {
   EXPECT_EQ(s.rebuildCount(), after_first);
   s.run(5);
   EXPECT_EQ(s.rebuildCount(), after_first + 1);
+}
+
+// A sphere moving at constant speed: the force list (gap 0.2 x 1 um) is
+// refreshed every 1 um of travel without a cell search, and the cell search
+// comes when the travel adds up to half the skin.
+TEST(NeighbourSearch, RefreshesTheForceListEveryHalfGapAndSearchesEveryHalfSkin) {
+  const double skin = 1e-5;
+  System s = makeSystem(sandLaw(0.0), skin);
+  ASSERT_DOUBLE_EQ(s.params().force_gap_fraction, 0.2);
+  s.addParticle({Eigen::Vector3d::Zero(), 1e-4, 1e12, Eigen::Vector3d(0.1, 0, 0)});
+  s.setTimeStep(1e-6);  // 0.1 um per step
+  s.step();
+  const std::uint64_t rebuilds = s.rebuildCount(), refreshes = s.refreshCount();
+  s.run(9);
+  EXPECT_EQ(s.refreshCount(), refreshes);
+  s.run(3);
+  EXPECT_EQ(s.refreshCount(), refreshes + 1);
+  EXPECT_EQ(s.rebuildCount(), rebuilds);
+  s.run(48 - 12);
+  EXPECT_EQ(s.rebuildCount(), rebuilds);
+  s.run(5);
+  EXPECT_EQ(s.rebuildCount(), rebuilds + 1);
+  EXPECT_GE(s.refreshCount(), refreshes + 4);
+}
+
+namespace {
+
+// The busy packing of the determinism test, with the particles kept in their
+// order (no sort at the cell search), so that the gather order of every
+// particle is the same whenever the lists are rebuilt.
+std::vector<double> runPackingWithForceGap(double force_gap_fraction, std::uint64_t& refreshes) {
+  SystemParams sp;
+  sp.skin = 2e-5;
+  sp.local_damping = 0.7;
+  sp.sort_by_cell = false;
+  sp.force_gap_fraction = force_gap_fraction;
+  System s(linearSpringLaw(sandLaw()), sp);
+  const int per_side = 12;
+  const double r = 1e-4, squeeze = 0.002;
+  addSqueezedLattice(s, per_side, r, squeeze, 0.002, 0.5, 99);
+  addBoxWalls(s, latticeSide(per_side, r, squeeze), 1e6, 0.475);
+  s.walls()[5].velocity = Eigen::Vector3d(0.2, 0.0, -1.0);
+  s.setTimeStep(1e-8);
+  s.run(2000);
+  refreshes = s.refreshCount();
+  std::vector<double> state;
+  for (std::size_t c = 0; c < s.particles().columnCount(); ++c) {
+    const auto& col = s.particles().rawColumn(c);
+    state.insert(state.end(), col.begin(), col.end());
+  }
+  return state;
+}
+
+}  // namespace
+
+// Leaving out the pairs beyond the force gap changes nothing: they cannot
+// touch before the next refresh, and their force and history are zero.
+TEST(NeighbourSearch, TheForceListGivesTheBitsOfTheFullList) {
+  std::uint64_t refreshes_full = 0, refreshes_short = 0;
+  const std::vector<double> full = runPackingWithForceGap(1.0, refreshes_full);
+  const std::vector<double> close = runPackingWithForceGap(0.2, refreshes_short);
+  EXPECT_EQ(refreshes_full, 0u);
+  ASSERT_GT(refreshes_short, 2u) << "the run should refresh the force list";
+  ASSERT_EQ(full.size(), close.size());
+  EXPECT_EQ(std::memcmp(full.data(), close.data(), full.size() * sizeof(double)), 0);
+}
+
+TEST(NeighbourSearch, AForceGapOutsideTheSkinIsRefused) {
+  SystemParams sp;
+  sp.skin = 1e-5;
+  for (double bad : {0.0, -0.1, 1.5}) {
+    sp.force_gap_fraction = bad;
+    EXPECT_THROW(System(linearSpringLaw(sandLaw()), sp), std::invalid_argument) << bad;
+  }
 }

@@ -60,6 +60,14 @@ double peakDeviator(const std::vector<TriaxialSample>& s) {
   return q;
 }
 
+// Mean deviator over the last quarter of the samples, Pa.
+double residualDeviator(const std::vector<TriaxialSample>& s) {
+  const std::size_t from = s.size() - s.size() / 4;
+  double sum = 0.0;
+  for (std::size_t k = from; k < s.size(); ++k) sum += s[k].deviator;
+  return sum / static_cast<double>(s.size() - from);
+}
+
 }  // namespace
 
 TEST(Triaxial, RefusesAShearThatIsNotQuasiStatic) {
@@ -99,9 +107,12 @@ TEST(Triaxial, DenseSpecimenDilatesAfterAPeakAndALooseOneContracts) {
   // The lateral servo holds sigma_3 through shear.
   for (const auto& x : dense.samples) EXPECT_NEAR(x.sigma_lateral, 100e3, 5e3) << x.axial_strain;
 
-  // Dense: a peak above the final deviator, and net dilation (negative volumetric strain).
+  // Dense: a peak above the residual deviator, and net dilation (negative
+  // volumetric strain). A thousand spheres carry a deviator that scatters by
+  // +-5 % from sample to sample, so the residual is the mean of the last
+  // quarter of the samples, not the last one.
   const double dense_peak = peakDeviator(dense.samples);
-  EXPECT_GT(dense_peak, 1.1 * dense.samples.back().deviator);
+  EXPECT_GT(dense_peak, 1.1 * residualDeviator(dense.samples));
   EXPECT_LT(dense.samples.back().volumetric_strain, 0.0);
   // Loose: weaker, and it contracts.
   EXPECT_LT(peakDeviator(loose.samples), dense_peak);
