@@ -105,8 +105,11 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
     }
   }
 
-  // Carry the history over. A pair whose members swapped order sees the
-  // relative displacement from the other side, so its history changes sign.
+  // Carry the history and the last force over. A pair whose members swapped
+  // order sees the relative displacement from the other side, so its history
+  // and its force change sign (n x f does not). The force is carried so that
+  // measurements between steps still see it after a refresh.
+  out.result.assign(pairs, PairResult{});
   out.history.assign(static_cast<std::size_t>(history_size), AlignedVector<double>(pairs, 0.0));
   const bool has_past = previous.size() > 0 && static_cast<int>(previous.history.size()) == history_size;
   if (has_past) {
@@ -124,6 +127,14 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
       for (int h = 0; h < history_size; ++h)
         out.history[static_cast<std::size_t>(h)][static_cast<std::size_t>(k)] =
             sign * previous.history[static_cast<std::size_t>(h)][static_cast<std::size_t>(old_slot)];
+      if (previous.result.size() == previous.size()) {
+        const PairResult& was = previous.result[static_cast<std::size_t>(old_slot)];
+        PairResult& now = out.result[static_cast<std::size_t>(k)];
+        for (int c = 0; c < 3; ++c) {
+          now.force[c] = sign * was.force[c];
+          now.arm[c] = was.arm[c];
+        }
+      }
     }
   }
 
@@ -137,8 +148,6 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
   for (std::size_t k = 0; k < pairs; ++k)
     out.partner_slot[static_cast<std::size_t>(fill[static_cast<std::size_t>(out.second[k])]++)] =
         static_cast<std::int32_t>(k);
-
-  out.result.assign(pairs, PairResult{});
 }
 
 }  // namespace dem

@@ -148,9 +148,10 @@ void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wa
   }
 }
 
-// Advances the particles of [begin, end) by one step from the gathered force
-// and torque; returns their largest squared displacement since the build.
-// Branch-free (flags become factors), so the loop vectorises.
+// Advances the particles of [begin, end), one block (at most kBlockSize), by
+// one step from the gathered force and torque; returns their largest squared
+// displacement since the build. Branch-free (flags become selects), so the
+// loop vectorises.
 inline double advanceParticles(const MotionParams& motion, const ParticleKernelView& v, std::size_t begin,
                                std::size_t end) {
   double *x = v.x, *y = v.y, *z = v.z, *vx = v.vx, *vy = v.vy, *vz = v.vz, *wx = v.wx, *wy = v.wy, *wz = v.wz;
@@ -167,22 +168,22 @@ inline double advanceParticles(const MotionParams& motion, const ParticleKernelV
   for (std::size_t m = 0; m < n; ++m) {
     const std::size_t i = begin + m;
     const std::uint32_t fl = flags[i];
-    // A fixed particle keeps zero velocity and so stays where it is.
-    const double moves = (fl & flag::kFixed) ? 0.0 : 1.0;
-    // Locked rotation is also a factor: half the particles of a study may be
-    // locked, in random order.
-    const double spins = (fl & (flag::kFixed | flag::kRotationLocked)) ? 0.0 : 1.0;
+    // A fixed particle keeps zero velocity (whatever its force) and so stays
+    // where it is. Locked rotation is a select too: half the particles of a
+    // study may be locked, in random order.
+    const bool moves = !(fl & flag::kFixed);
+    const bool spins = !(fl & (flag::kFixed | flag::kRotationLocked));
     const double im = inv_m[i] * dt;
-    vx[i] = moves * (vx[i] + locallyDamped(fx[i], vx[i], alpha) * im);
-    vy[i] = moves * (vy[i] + locallyDamped(fy[i], vy[i], alpha) * im);
-    vz[i] = moves * (vz[i] + locallyDamped(fz[i], vz[i], alpha) * im);
+    vx[i] = moves ? vx[i] + locallyDamped(fx[i], vx[i], alpha) * im : 0.0;
+    vy[i] = moves ? vy[i] + locallyDamped(fy[i], vy[i], alpha) * im : 0.0;
+    vz[i] = moves ? vz[i] + locallyDamped(fz[i], vz[i], alpha) * im : 0.0;
     x[i] += vx[i] * dt;
     y[i] += vy[i] * dt;
     z[i] += vz[i] * dt;
     const double ii = inv_i[i] * dt;
-    wx[i] = spins * (wx[i] + locallyDamped(tx[i], wx[i], alpha) * ii);
-    wy[i] = spins * (wy[i] + locallyDamped(ty[i], wy[i], alpha) * ii);
-    wz[i] = spins * (wz[i] + locallyDamped(tz[i], wz[i], alpha) * ii);
+    wx[i] = spins ? wx[i] + locallyDamped(tx[i], wx[i], alpha) * ii : 0.0;
+    wy[i] = spins ? wy[i] + locallyDamped(ty[i], wy[i], alpha) * ii : 0.0;
+    wz[i] = spins ? wz[i] + locallyDamped(tz[i], wz[i], alpha) * ii : 0.0;
     const double dx = x[i] - rx[i], dy = y[i] - ry[i], dz = z[i] - rz[i];
     d2[m] = dx * dx + dy * dy + dz * dz;
   }
@@ -196,7 +197,10 @@ template <class Law>
 double particleBlock(const Law& law, const MotionParams motion, std::span<const Wall> walls, WallContactList& wc,
                      const ParticleKernelView v, std::size_t begin, std::size_t end) {
   gatherForces(law, motion, walls, wc, v, begin, end);
-  return advanceParticles(motion, v, begin, end);
+  double max_d2 = 0.0;
+  for (std::size_t b = begin; b < end; b += kBlockSize)
+    max_d2 = std::max(max_d2, advanceParticles(motion, v, b, std::min(end, b + kBlockSize)));
+  return max_d2;
 }
 
 }  // namespace detail

@@ -94,7 +94,8 @@ class System {
   // True when the neighbour lists describe the present particles (no edit,
   // addition or deletion since the last build). Measurements require it.
   bool neighboursCurrent() const { return !rebuild_requested_; }
-  // The force list: every touching pair is in it (see pair_list.h).
+  // The force list: every pair touching at the last updateNeighbours (which
+  // each step calls first) is in it (see pair_list.h).
   const PairList& pairs() const { return pairs_; }
   const CandidateList& candidates() const { return candidates_; }
   const WallContactList& wallContacts() const { return wall_contacts_; }

@@ -1,6 +1,7 @@
 #include "system_state.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <string>
 #include <type_traits>
@@ -402,6 +403,11 @@ void loadSystemState(System& s, StateReader& in) {
   // Consistency. Lists not rebuilt since particles changed describe the
   // particles of the last build, whose count is their row count.
   checkParticles(particles);
+  // Displacement bounds: a NaN or a negative value would switch off the
+  // neighbour lists' staleness test and let contacts go unseen.
+  if (!(clock.max_displacement2 >= 0.0 && std::isfinite(clock.max_displacement2)) ||
+      !(clock.travel_before_refresh >= 0.0 && std::isfinite(clock.travel_before_refresh)))
+    inconsistent("neighbour displacement bounds are negative or not finite");
   const std::size_t n = particles.size();
   const int h = historySize(law);
   const bool current = !clock.rebuild_requested;

@@ -649,4 +649,14 @@ TEST(CheckpointState, InconsistentContentIsRefusedBeforeItChangesTheSystem) {
     EXPECT_EQ(s.particles().size(), static_cast<std::size_t>(kPerSide * kPerSide * kPerSide));
     EXPECT_EQ(s.stepCount(), 0u);
   }
+  // A displacement bound that would switch off the staleness test.
+  for (const std::string block : {"neighbours.travel_before_refresh", "neighbours.max_displacement2"}) {
+    std::string bytes = saveToString(buildSmallBox());
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    std::memcpy(bytes.data() + elementsOf(bytes, block), &nan, sizeof nan);
+    resealChecksum(bytes);
+    System s = buildBox(sandLaw());
+    EXPECT_STATE_ERROR(loadFromString(s, bytes), "neighbour displacement bounds are negative or not finite");
+    EXPECT_EQ(s.stepCount(), 0u);
+  }
 }

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstring>
+#include <map>
 #include <set>
 #include <utility>
 
@@ -210,4 +211,35 @@ TEST(NeighbourSearch, AForceGapOutsideTheSkinIsRefused) {
     sp.force_gap_fraction = bad;
     EXPECT_THROW(System(linearSpringLaw(sandLaw()), sp), std::invalid_argument) << bad;
   }
+}
+
+// A refresh between steps (setTimeStep and measurements call updateNeighbours)
+// keeps the forces of the last step: measurements still see every contact.
+TEST(NeighbourSearch, ARefreshBetweenStepsKeepsTheLastForces) {
+  System s = makeSystem(sandLaw(), 2e-5, 0.7);
+  const int per_side = 8;
+  const double r = 1e-4, squeeze = 0.002;
+  addSqueezedLattice(s, per_side, r, squeeze, 0.002, 0.5, 5);
+  addBoxWalls(s, latticeSide(per_side, r, squeeze), 1e6, 0.475);
+  s.walls()[5].velocity = Eigen::Vector3d(0.2, 0.0, -1.0);  // the lid shears and descends
+  s.setTimeStep(1e-8);
+  auto forces = [&] {
+    std::map<IdPair, Eigen::Vector3d> out;
+    const PairList& list = s.pairs();
+    for (std::size_t k = 0; k < list.size(); ++k)
+      if (list.carriesForce(k)) out[{list.first[k], list.second[k]}] = list.forceOnFirst(k);
+    return out;
+  };
+  bool refreshed_between_steps = false;
+  for (int k = 0; k < 20000 && !refreshed_between_steps; ++k) {
+    s.step();
+    const auto before = forces();
+    const std::uint64_t refreshes = s.refreshCount(), rebuilds = s.rebuildCount();
+    s.updateNeighbours();
+    if (s.refreshCount() == refreshes || s.rebuildCount() != rebuilds) continue;
+    refreshed_between_steps = true;
+    ASSERT_GT(before.size(), 500u);
+    EXPECT_EQ(forces(), before);
+  }
+  EXPECT_TRUE(refreshed_between_steps);
 }
