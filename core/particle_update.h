@@ -150,7 +150,7 @@ void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wa
 
 // Advances the particles of [begin, end), one block (at most kBlockSize), by
 // one step from the gathered force and torque; returns their largest squared
-// displacement since the build. Branch-free (flags become selects), so the
+// displacement since the force list was built (ReferencePositions). Branch-free (flags become selects), so the
 // loop vectorises.
 inline double advanceParticles(const MotionParams& motion, const ParticleKernelView& v, std::size_t begin,
                                std::size_t end) {
