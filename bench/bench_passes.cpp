@@ -51,15 +51,16 @@ void particlePassBenchmark(benchmark::State& state, std::int64_t n, std::int64_t
   ParticleStore& p = system.particles();
   MotionParams motion;
   motion.dt = system.timeStep();
-  ReferencePositions reference;
-  for (int c = 0; c < 3; ++c) reference.x[c].assign(p.pos(c), p.pos(c) + p.size());
+  BuildPositions built_at;
+  const double* const x[3] = {p.pos(0), p.pos(1), p.pos(2)};
+  built_at.reset(x, p.size());
   WallContactList no_walls;
   no_walls.row_start.assign(p.size() + 1, 0);
   WallContactList& wall_contacts = with_walls ? system.mutableWallContacts() : no_walls;
   const double loop_s = std::visit(
       [&](const auto& law) {
         return timedLoop(state, [&] {
-          const double d2 = updateParticles(law, motion, system.walls(), system.pairs(), wall_contacts, reference, p);
+          const double d2 = updateParticles(law, motion, system.walls(), system.pairs(), wall_contacts, built_at, p);
           benchmark::DoNotOptimize(d2);
         });
       },

@@ -171,6 +171,24 @@ double kineticEnergy(const System& system) {
       [](double a, double b) { return a + b; });
 }
 
+Eigen::Vector3d netForce(const System& system, std::size_t i) {
+  const ParticleStore& p = system.particles();
+  const Eigen::Vector3d body = p.mass()[i] * system.params().gravity;
+  double f[3] = {body.x(), body.y(), body.z()}, arm[3] = {0.0, 0.0, 0.0};
+  system.pairs().slots().accumulate(i, f, arm);
+  // A wall contact records the force on the wall: the sphere's is its negative.
+  const WallContactList& wc = system.wallContacts();
+  for (std::int32_t e = wc.row_start[i]; e < wc.row_start[i + 1]; ++e)
+    for (int c = 0; c < 3; ++c) f[c] += -wc.force[c][static_cast<std::size_t>(e)];
+  return {f[0], f[1], f[2]};
+}
+
+Eigen::Vector3d pairTorque(const System& system, std::size_t i) {
+  double f[3] = {0.0, 0.0, 0.0}, arm[3] = {0.0, 0.0, 0.0};
+  system.pairs().slots().accumulate(i, f, arm);
+  return system.particles().radius()[i] * Eigen::Vector3d(arm[0], arm[1], arm[2]);
+}
+
 double unbalancedForceRatio(const System& system) {
   requireCurrentLists(system);
   const ParticleStore& p = system.particles();
@@ -182,8 +200,7 @@ double unbalancedForceRatio(const System& system) {
       n, 0.0,
       [&](std::size_t begin, std::size_t end) {
         double s = 0.0;
-        for (std::size_t i = begin; i < end; ++i)
-          s += std::sqrt(p.force(0)[i] * p.force(0)[i] + p.force(1)[i] * p.force(1)[i] + p.force(2)[i] * p.force(2)[i]);
+        for (std::size_t i = begin; i < end; ++i) s += netForce(system, i).norm();
         return s;
       },
       [](double a, double b) { return a + b; });

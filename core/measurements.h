@@ -38,4 +38,12 @@ double kineticEnergy(const System& system);
 // contact force magnitude (pair and wall contacts), -. Zero without contacts.
 double unbalancedForceRatio(const System& system);
 
+// The net force on particle i (N) at the last force evaluation: gravity, its
+// pair contacts and its wall contacts, summed as the step summed them, so it
+// is the force the step integrated, to the bit.
+Eigen::Vector3d netForce(const System& system, std::size_t i);
+// The torque on particle i from its pair contacts (N m) at the last force
+// evaluation; wall contacts are not included (their normals are not kept).
+Eigen::Vector3d pairTorque(const System& system, std::size_t i);
+
 }  // namespace dem

@@ -53,16 +53,13 @@ void buildCandidateList(const ParticleStore& particles, const CellGrid& grid, do
   }
   for (std::size_t i = 0; i < n; ++i) out.row_start[i + 1] += out.row_start[i];
   const std::size_t pairs = static_cast<std::size_t>(out.row_start[n]);
-  out.first.resize(pairs);
   out.second.resize(pairs);
 #pragma omp parallel for schedule(dynamic, 256)
   for (std::ptrdiff_t i = 0; i < nn; ++i) {
     std::int32_t slot = out.row_start[static_cast<std::size_t>(i)];
     const std::int32_t begin = slot;
-    forEachCloseNeighbour(particles, grid, skin, static_cast<std::size_t>(i), [&](std::int32_t j) {
-      out.first[static_cast<std::size_t>(slot)] = static_cast<std::int32_t>(i);
-      out.second[static_cast<std::size_t>(slot++)] = j;
-    });
+    forEachCloseNeighbour(particles, grid, skin, static_cast<std::size_t>(i),
+                          [&](std::int32_t j) { out.second[static_cast<std::size_t>(slot++)] = j; });
     std::sort(out.second.begin() + begin, out.second.begin() + slot);
   }
 }
@@ -72,8 +69,7 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
   const std::size_t n = particles.size();
   const std::ptrdiff_t nn = static_cast<std::ptrdiff_t>(n);
   const double *x = particles.pos(0), *y = particles.pos(1), *z = particles.pos(2), *r = particles.radius();
-  auto close = [&](std::size_t k) {
-    const std::size_t i = static_cast<std::size_t>(candidates.first[k]);
+  auto close = [&](std::size_t i, std::size_t k) {
     const std::size_t j = static_cast<std::size_t>(candidates.second[k]);
     const double dx = x[j] - x[i], dy = y[j] - y[i], dz = z[j] - z[i];
     const double reach = r[i] + r[j] + gap;
@@ -87,7 +83,7 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
     std::int32_t count = 0;
     for (std::int32_t k = candidates.row_start[static_cast<std::size_t>(i)];
          k < candidates.row_start[static_cast<std::size_t>(i) + 1]; ++k)
-      count += close(static_cast<std::size_t>(k)) ? 1 : 0;
+      count += close(static_cast<std::size_t>(i), static_cast<std::size_t>(k)) ? 1 : 0;
     out.row_start[static_cast<std::size_t>(i) + 1] = count;
   }
   for (std::size_t i = 0; i < n; ++i) out.row_start[i + 1] += out.row_start[i];
@@ -99,7 +95,7 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
     std::size_t slot = static_cast<std::size_t>(out.row_start[static_cast<std::size_t>(i)]);
     for (std::int32_t k = candidates.row_start[static_cast<std::size_t>(i)];
          k < candidates.row_start[static_cast<std::size_t>(i) + 1]; ++k) {
-      if (!close(static_cast<std::size_t>(k))) continue;
+      if (!close(static_cast<std::size_t>(i), static_cast<std::size_t>(k))) continue;
       out.first[slot] = static_cast<std::int32_t>(i);
       out.second[slot++] = candidates.second[static_cast<std::size_t>(k)];
     }

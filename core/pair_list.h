@@ -31,13 +31,36 @@ struct PairResult {
   double arm[3];
 };
 
+// What the gather reads of a force list: each particle's own slots and its
+// partner slots. The step and the measurements sum through this one function,
+// so a particle's net force is the same bits wherever it is computed.
+struct SlotView {
+  const std::int32_t *row, *partner_start, *partner_slot;
+  const PairResult* slot;
+
+  // Adds particle i's pair forces to f (N) and their arms to a (N; times the
+  // radius: torque), own slots first, then partner slots, each ascending.
+  void accumulate(std::size_t i, double f[3], double a[3]) const {
+    for (std::int32_t k = row[i]; k < row[i + 1]; ++k) {
+      const PairResult& r = slot[k];
+      f[0] += r.force[0], f[1] += r.force[1], f[2] += r.force[2];
+      a[0] += r.arm[0], a[1] += r.arm[1], a[2] += r.arm[2];
+    }
+    for (std::int32_t s = partner_start[i]; s < partner_start[i + 1]; ++s) {
+      const PairResult& r = slot[partner_slot[s]];
+      f[0] -= r.force[0], f[1] -= r.force[1], f[2] -= r.force[2];
+      a[0] += r.arm[0], a[1] += r.arm[1], a[2] += r.arm[2];
+    }
+  }
+};
+
 // Pairs found by the cell search, in rows of their first particle; each row
 // ascending in the second.
 struct CandidateList {
-  AlignedVector<std::int32_t> first, second;
-  AlignedVector<std::int32_t> row_start;  // n + 1
+  AlignedVector<std::int32_t> second;     // the pair's second particle, row by row
+  AlignedVector<std::int32_t> row_start;  // n + 1: row i is [row_start[i], row_start[i + 1])
 
-  std::size_t size() const { return first.size(); }
+  std::size_t size() const { return second.size(); }
 };
 
 struct PairList {
@@ -52,6 +75,7 @@ struct PairList {
   AlignedVector<PairResult> result;
 
   std::size_t size() const { return first.size(); }
+  SlotView slots() const { return {row_start.data(), partner_start.data(), partner_slot.data(), result.data()}; }
   Eigen::Vector3d forceOnFirst(std::size_t k) const {
     return {result[k].force[0], result[k].force[1], result[k].force[2]};
   }

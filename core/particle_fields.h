@@ -1,6 +1,8 @@
 // The particle schema: every per-particle field declared once, with its type,
 // component count and SI unit. The store, the result writer and checkpoints all
-// iterate this list instead of naming fields one by one.
+// iterate this list instead of naming fields one by one. Forces are not
+// fields: they live in the pair slots and wall contacts, and the step sums
+// them per block (measurements.h gives a particle's net force).
 #pragma once
 
 #include <array>
@@ -13,13 +15,10 @@ enum class ParticleField : std::uint8_t {
   Position,
   Velocity,
   AngularVelocity,
-  Force,
-  Torque,
   Radius,
   Mass,        // physical mass, before density scaling
   InvMass,     // 1 / (scaled mass): what the integrator uses
-  Inertia,     // physical moment of inertia, 2/5 m r^2
-  InvInertia,  // 1 / (scaled inertia)
+  InvInertia,  // 1 / (scaled moment of inertia); the physical one is 2/5 m r^2
   Flags,
   Id,
 };
@@ -34,16 +33,13 @@ struct FieldSpec {
   std::string_view unit;
 };
 
-inline constexpr std::array<FieldSpec, 12> kParticleFields{{
+inline constexpr std::array<FieldSpec, 9> kParticleFields{{
     {ParticleField::Position, "position", FieldType::Float64, 3, "m"},
     {ParticleField::Velocity, "velocity", FieldType::Float64, 3, "m/s"},
     {ParticleField::AngularVelocity, "angular_velocity", FieldType::Float64, 3, "rad/s"},
-    {ParticleField::Force, "force", FieldType::Float64, 3, "N"},
-    {ParticleField::Torque, "torque", FieldType::Float64, 3, "N m"},
     {ParticleField::Radius, "radius", FieldType::Float64, 1, "m"},
     {ParticleField::Mass, "mass", FieldType::Float64, 1, "kg"},
     {ParticleField::InvMass, "inverse_scaled_mass", FieldType::Float64, 1, "1/kg"},
-    {ParticleField::Inertia, "moment_of_inertia", FieldType::Float64, 1, "kg m^2"},
     {ParticleField::InvInertia, "inverse_scaled_inertia", FieldType::Float64, 1, "1/(kg m^2)"},
     {ParticleField::Flags, "flags", FieldType::UInt32, 1, "-"},
     {ParticleField::Id, "id", FieldType::Int64, 1, "-"},

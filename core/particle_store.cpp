@@ -35,10 +35,9 @@ void ParticleStore::setAngularVelocity(std::size_t i, const Eigen::Vector3d& w) 
 
 void ParticleStore::setRadius(std::size_t i, double r, double density, double mass_scale) {
   const double m = sphereMass(r, density);
-  const double inertia = 0.4 * m * r * r;
+  const double inertia = sphereInertia(m, r);
   column(ParticleField::Radius)[i] = r;
   column(ParticleField::Mass)[i] = m;
-  column(ParticleField::Inertia)[i] = inertia;
   column(ParticleField::InvMass)[i] = 1.0 / (m * mass_scale);
   column(ParticleField::InvInertia)[i] = 1.0 / (inertia * mass_scale);
 }
@@ -46,13 +45,25 @@ void ParticleStore::setRadius(std::size_t i, double r, double density, double ma
 void ParticleStore::applyMassScale(double mass_scale) {
   const std::size_t n = size();
   const double* m = mass();
-  const double* inertia_col = inertia();
   double* inv_m = column(ParticleField::InvMass);
   double* inv_i = column(ParticleField::InvInertia);
   for (std::size_t i = 0; i < n; ++i) {
     inv_m[i] = 1.0 / (m[i] * mass_scale);
-    inv_i[i] = 1.0 / (inertia_col[i] * mass_scale);
+    inv_i[i] = 1.0 / (momentOfInertia(i) * mass_scale);
   }
+}
+
+namespace {
+template <class Vec>
+void shrinkIfSlack(Vec& column) {
+  if (column.capacity() > column.size() + column.size() / 16) column.shrink_to_fit();
+}
+}  // namespace
+
+void ParticleStore::releaseSlack() {
+  for (auto& c : real_) shrinkIfSlack(c);
+  shrinkIfSlack(flags_);
+  shrinkIfSlack(ids_);
 }
 
 namespace {

@@ -12,6 +12,13 @@
 
 namespace dem {
 
+// Mass (kg) of a sphere of radius m and density kg/m^3, and its moment of inertia (kg m^2).
+inline double sphereMass(double radius, double density) {
+  return density * (4.0 / 3.0) * 3.14159265358979323846 * radius * radius * radius;
+}
+
+inline double sphereInertia(double mass, double radius) { return 0.4 * mass * radius * radius; }
+
 // What it takes to create one particle. Derived fields (mass, inertia and
 // their inverses) come from radius and density.
 struct NewParticle {
@@ -30,6 +37,11 @@ class ParticleStore {
   // ever issued, so ids stay unique after deletions.
   std::size_t add(const NewParticle& p, double mass_scale = 1.0);
 
+  // Gives back storage beyond the particles held when it is more than a
+  // sixteenth of them (particles are added one at a time, so the columns
+  // grow by doubling).
+  void releaseSlack();
+
   // Applies a permutation: new index k takes the particle at old index
   // new_to_old[k]. A permutation shorter than size() also deletes the particles
   // it leaves out. The stable ids travel with their particles.
@@ -44,18 +56,15 @@ class ParticleStore {
   double* pos(int c) { return column(ParticleField::Position, c); }
   double* vel(int c) { return column(ParticleField::Velocity, c); }
   double* angVel(int c) { return column(ParticleField::AngularVelocity, c); }
-  double* force(int c) { return column(ParticleField::Force, c); }
-  double* torque(int c) { return column(ParticleField::Torque, c); }
   double* radius() { return column(ParticleField::Radius); }
   const double* pos(int c) const { return column(ParticleField::Position, c); }
   const double* vel(int c) const { return column(ParticleField::Velocity, c); }
   const double* angVel(int c) const { return column(ParticleField::AngularVelocity, c); }
-  const double* force(int c) const { return column(ParticleField::Force, c); }
-  const double* torque(int c) const { return column(ParticleField::Torque, c); }
   const double* radius() const { return column(ParticleField::Radius); }
   const double* mass() const { return column(ParticleField::Mass); }
   const double* invMass() const { return column(ParticleField::InvMass); }
-  const double* inertia() const { return column(ParticleField::Inertia); }
+  // Physical moment of inertia of sphere i, kg m^2 (derived, not stored).
+  double momentOfInertia(std::size_t i) const { return sphereInertia(mass()[i], radius()[i]); }
   const double* invInertia() const { return column(ParticleField::InvInertia); }
 
   std::uint32_t* flags() { return flags_.data(); }
@@ -90,9 +99,5 @@ class ParticleStore {
   AlignedVector<std::int64_t> ids_;
   std::int64_t next_id_ = 0;
 };
-
-inline double sphereMass(double radius, double density) {
-  return density * (4.0 / 3.0) * 3.14159265358979323846 * radius * radius * radius;
-}
 
 }  // namespace dem

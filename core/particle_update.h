@@ -17,19 +17,47 @@
 
 namespace dem {
 
-struct ReferencePositions {
-  AlignedVector<double> x[3];  // positions at a neighbour build, m
+// Where the particles were when the neighbour lists were built: at the cell
+// search (m), and at the last force-list build as an offset from there (m).
+// The offset is single precision: it is below half the skin, so it is exact
+// to 2^-25 skin, and it saves 12 bytes a particle.
+struct BuildPositions {
+  AlignedVector<double> search[3];
+  AlignedVector<float> refresh_offset[3];
+
+  // Rounding bound of the offsets as a fraction of the skin.
+  static constexpr double kOffsetRounding = 0x1p-24;
+
+  // Both at the present positions (a cell search).
+  void reset(const double* const x[3], std::size_t n) {
+    for (int c = 0; c < 3; ++c) {
+      search[c].assign(x[c], x[c] + n);
+      refresh_offset[c].assign(n, 0.0f);
+    }
+  }
 };
 
 namespace detail {
 
 // Raw views of what the particle pass reads and writes.
 struct ParticleKernelView {
-  double *x, *y, *z, *vx, *vy, *vz, *wx, *wy, *wz, *fx, *fy, *fz, *tx, *ty, *tz;
-  const double *rad, *mass, *inv_m, *inv_i, *rx, *ry, *rz;
+  double *x, *y, *z, *vx, *vy, *vz, *wx, *wy, *wz;
+  const double *rad, *mass, *inv_m, *inv_i, *sx, *sy, *sz;
+  const float *ox, *oy, *oz;
   const std::uint32_t* flags;
-  const std::int32_t *row, *partner_start, *partner_slot;
-  const PairResult* slot;
+  SlotView slots;
+};
+
+// Particles per gather-and-advance chunk: small enough that their forces
+// stay in L1 between the two loops.
+inline constexpr std::size_t kChunkSize = 128;
+
+// The force (N) and torque (N m) of one chunk of particles, from the gather
+// to the integration, instead of six columns written and read back through
+// memory at every step.
+struct BlockForces {
+  double fx[kChunkSize], fy[kChunkSize], fz[kChunkSize];
+  double tx[kChunkSize], ty[kChunkSize], tz[kChunkSize];
 };
 
 template <int kHistorySize>
@@ -111,58 +139,47 @@ template <class Law>
   }
 }
 
-// Gathers the force and torque on every particle of [begin, end) from its pair
-// slots (in a fixed order) and its wall contacts, into the force and torque
-// columns. Scalar: the rows have different lengths.
+// Gathers the force and torque on every particle of [begin, end), at most
+// kChunkSize, from its pair slots (in a fixed order) and its wall contacts,
+// into `out` (index i - begin). Scalar: the rows have different lengths.
 template <class Law>
 void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wall> walls, WallContactList& wc,
-                  const ParticleKernelView& v, std::size_t begin, std::size_t end) {
+                  const ParticleKernelView& v, std::size_t begin, std::size_t end, BlockForces& out) {
   const double *x = v.x, *y = v.y, *z = v.z, *vx = v.vx, *vy = v.vy, *vz = v.vz, *wx = v.wx, *wy = v.wy, *wz = v.wz;
-  double *fx = v.fx, *fy = v.fy, *fz = v.fz, *tx = v.tx, *ty = v.ty, *tz = v.tz;
   const double *rad = v.rad, *mass = v.mass, *inv_m = v.inv_m;
-  const std::int32_t *row = v.row, *partner_start = v.partner_start, *partner_slot = v.partner_slot;
   const std::int32_t* wall_row = wc.row_start.data();
-  const PairResult* slot = v.slot;
   const double gx = motion.gravity.x(), gy = motion.gravity.y(), gz = motion.gravity.z();
 
   for (std::size_t i = begin; i < end; ++i) {
-    double f0 = mass[i] * gx, f1 = mass[i] * gy, f2 = mass[i] * gz;
-    double a0 = 0.0, a1 = 0.0, a2 = 0.0;
-    for (std::int32_t k = row[i]; k < row[i + 1]; ++k) {
-      const PairResult& r = slot[k];
-      f0 += r.force[0], f1 += r.force[1], f2 += r.force[2];
-      a0 += r.arm[0], a1 += r.arm[1], a2 += r.arm[2];
-    }
-    for (std::int32_t s = partner_start[i]; s < partner_start[i + 1]; ++s) {
-      const PairResult& r = slot[partner_slot[s]];
-      f0 -= r.force[0], f1 -= r.force[1], f2 -= r.force[2];
-      a0 += r.arm[0], a1 += r.arm[1], a2 += r.arm[2];
-    }
-    Eigen::Vector3d f(f0, f1, f2);
-    Eigen::Vector3d t = rad[i] * Eigen::Vector3d(a0, a1, a2);
+    double fs[3] = {mass[i] * gx, mass[i] * gy, mass[i] * gz}, as[3] = {0.0, 0.0, 0.0};
+    v.slots.accumulate(i, fs, as);
+    Eigen::Vector3d f(fs[0], fs[1], fs[2]);
+    Eigen::Vector3d t = rad[i] * Eigen::Vector3d(as[0], as[1], as[2]);
     if (wall_row[i] != wall_row[i + 1])
       addWallContacts(law, walls, wc, i, {x[i], y[i], z[i]}, {vx[i], vy[i], vz[i]}, {wx[i], wy[i], wz[i]}, rad[i],
                       inv_m[i], motion.dt, f, t);
-    fx[i] = f.x(), fy[i] = f.y(), fz[i] = f.z();
-    tx[i] = t.x(), ty[i] = t.y(), tz[i] = t.z();
+    const std::size_t m = i - begin;
+    out.fx[m] = f.x(), out.fy[m] = f.y(), out.fz[m] = f.z();
+    out.tx[m] = t.x(), out.ty[m] = t.y(), out.tz[m] = t.z();
   }
 }
 
-// Advances the particles of [begin, end), one block (at most kBlockSize), by
-// one step from the gathered force and torque; returns their largest squared
-// displacement since the force list was built (ReferencePositions). Branch-free (flags become selects), so the
-// loop vectorises.
-inline double advanceParticles(const MotionParams& motion, const ParticleKernelView& v, std::size_t begin,
-                               std::size_t end) {
+// Advances the particles of [begin, end), one chunk (at most kChunkSize), by
+// one step from their gathered force and torque; returns their largest
+// squared displacement since the force list was built (BuildPositions).
+// Branch-free (flags become selects), so the loop vectorises.
+inline double advanceParticles(const MotionParams& motion, const ParticleKernelView& v, const BlockForces& f,
+                               std::size_t begin, std::size_t end) {
   double *x = v.x, *y = v.y, *z = v.z, *vx = v.vx, *vy = v.vy, *vz = v.vz, *wx = v.wx, *wy = v.wy, *wz = v.wz;
-  const double *fx = v.fx, *fy = v.fy, *fz = v.fz, *tx = v.tx, *ty = v.ty, *tz = v.tz;
-  const double *inv_m = v.inv_m, *inv_i = v.inv_i, *rx = v.rx, *ry = v.ry, *rz = v.rz;
+  const double *fx = f.fx, *fy = f.fy, *fz = f.fz, *tx = f.tx, *ty = f.ty, *tz = f.tz;
+  const double *inv_m = v.inv_m, *inv_i = v.inv_i, *sx = v.sx, *sy = v.sy, *sz = v.sz;
+  const float *ox = v.ox, *oy = v.oy, *oz = v.oz;
   const std::uint32_t* flags = v.flags;
   const double dt = motion.dt, alpha = motion.local_damping;
 
   // The squared displacements go to a buffer and their maximum is taken after
   // the loop: a max reduction of doubles would keep the loop from vectorising.
-  double d2[kBlockSize];
+  double d2[kChunkSize];
   const std::size_t n = end - begin;
 #pragma GCC ivdep
   for (std::size_t m = 0; m < n; ++m) {
@@ -174,17 +191,17 @@ inline double advanceParticles(const MotionParams& motion, const ParticleKernelV
     const bool moves = !(fl & flag::kFixed);
     const bool spins = !(fl & (flag::kFixed | flag::kRotationLocked));
     const double im = inv_m[i] * dt;
-    vx[i] = moves ? vx[i] + locallyDamped(fx[i], vx[i], alpha) * im : 0.0;
-    vy[i] = moves ? vy[i] + locallyDamped(fy[i], vy[i], alpha) * im : 0.0;
-    vz[i] = moves ? vz[i] + locallyDamped(fz[i], vz[i], alpha) * im : 0.0;
+    vx[i] = moves ? vx[i] + locallyDamped(fx[m], vx[i], alpha) * im : 0.0;
+    vy[i] = moves ? vy[i] + locallyDamped(fy[m], vy[i], alpha) * im : 0.0;
+    vz[i] = moves ? vz[i] + locallyDamped(fz[m], vz[i], alpha) * im : 0.0;
     x[i] += vx[i] * dt;
     y[i] += vy[i] * dt;
     z[i] += vz[i] * dt;
     const double ii = inv_i[i] * dt;
-    wx[i] = spins ? wx[i] + locallyDamped(tx[i], wx[i], alpha) * ii : 0.0;
-    wy[i] = spins ? wy[i] + locallyDamped(ty[i], wy[i], alpha) * ii : 0.0;
-    wz[i] = spins ? wz[i] + locallyDamped(tz[i], wz[i], alpha) * ii : 0.0;
-    const double dx = x[i] - rx[i], dy = y[i] - ry[i], dz = z[i] - rz[i];
+    wx[i] = spins ? wx[i] + locallyDamped(tx[m], wx[i], alpha) * ii : 0.0;
+    wy[i] = spins ? wy[i] + locallyDamped(ty[m], wy[i], alpha) * ii : 0.0;
+    wz[i] = spins ? wz[i] + locallyDamped(tz[m], wz[i], alpha) * ii : 0.0;
+    const double dx = (x[i] - sx[i]) - ox[i], dy = (y[i] - sy[i]) - oy[i], dz = (z[i] - sz[i]) - oz[i];
     d2[m] = dx * dx + dy * dy + dz * dz;
   }
   double max_d2 = 0.0;
@@ -196,10 +213,13 @@ inline double advanceParticles(const MotionParams& motion, const ParticleKernelV
 template <class Law>
 double particleBlock(const Law& law, const MotionParams motion, std::span<const Wall> walls, WallContactList& wc,
                      const ParticleKernelView v, std::size_t begin, std::size_t end) {
-  gatherForces(law, motion, walls, wc, v, begin, end);
+  BlockForces forces;
   double max_d2 = 0.0;
-  for (std::size_t b = begin; b < end; b += kBlockSize)
-    max_d2 = std::max(max_d2, advanceParticles(motion, v, b, std::min(end, b + kBlockSize)));
+  for (std::size_t b = begin; b < end; b += kChunkSize) {
+    const std::size_t e = std::min(end, b + kChunkSize);
+    gatherForces(law, motion, walls, wc, v, b, e, forces);
+    max_d2 = std::max(max_d2, advanceParticles(motion, v, forces, b, e));
+  }
   return max_d2;
 }
 
@@ -208,18 +228,17 @@ double particleBlock(const Law& law, const MotionParams motion, std::span<const 
 // Returns the largest squared displacement since the last build, m^2.
 template <class Law>
 double updateParticles(const Law& law, const MotionParams& motion, std::span<const Wall> walls, const PairList& pairs,
-                       WallContactList& wall_contacts, const ReferencePositions& ref, ParticleStore& p) {
+                       WallContactList& wall_contacts, const BuildPositions& built_at, ParticleStore& p) {
   detail::ParticleKernelView v{};
   v.x = p.pos(0), v.y = p.pos(1), v.z = p.pos(2);
   v.vx = p.vel(0), v.vy = p.vel(1), v.vz = p.vel(2);
   v.wx = p.angVel(0), v.wy = p.angVel(1), v.wz = p.angVel(2);
-  v.fx = p.force(0), v.fy = p.force(1), v.fz = p.force(2);
-  v.tx = p.torque(0), v.ty = p.torque(1), v.tz = p.torque(2);
   v.rad = p.radius(), v.mass = p.mass(), v.inv_m = p.invMass(), v.inv_i = p.invInertia();
-  v.rx = ref.x[0].data(), v.ry = ref.x[1].data(), v.rz = ref.x[2].data();
+  v.sx = built_at.search[0].data(), v.sy = built_at.search[1].data(), v.sz = built_at.search[2].data();
+  v.ox = built_at.refresh_offset[0].data(), v.oy = built_at.refresh_offset[1].data();
+  v.oz = built_at.refresh_offset[2].data();
   v.flags = p.flags();
-  v.row = pairs.row_start.data(), v.partner_start = pairs.partner_start.data();
-  v.partner_slot = pairs.partner_slot.data(), v.slot = pairs.result.data();
+  v.slots = pairs.slots();
   return reduceBlocks(
       p.size(), 0.0,
       [&](std::size_t begin, std::size_t end) {

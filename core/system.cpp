@@ -20,7 +20,16 @@ System::System(ContactLaw law, SystemParams params) : law_(std::move(law)), para
   motion_.gravity = params_.gravity;
 }
 
+// Empty stands for "every particle where it was at the last build"; an
+// addition or deletion writes the map out first.
+void System::spellOutIndexAtBuild() {
+  if (!index_at_build_.empty() || particles_.size() == 0) return;
+  index_at_build_.resize(particles_.size());
+  for (std::size_t i = 0; i < particles_.size(); ++i) index_at_build_[i] = static_cast<std::int32_t>(i);
+}
+
 std::size_t System::addParticle(const NewParticle& p) {
+  spellOutIndexAtBuild();
   const std::size_t i = particles_.add(p, params_.mass_scale);
   index_at_build_.push_back(-1);
   rebuild_requested_ = true;
@@ -33,6 +42,7 @@ void System::removeParticles(std::span<const std::int64_t> ids) {
   keep.reserve(particles_.size());
   for (std::size_t i = 0; i < particles_.size(); ++i)
     if (!doomed.count(particles_.ids()[i])) keep.push_back(static_cast<std::int32_t>(i));
+  spellOutIndexAtBuild();
   particles_.permute(keep);
   AlignedVector<std::int32_t> at_build(keep.size());
   for (std::size_t k = 0; k < keep.size(); ++k) at_build[k] = index_at_build_[static_cast<std::size_t>(keep[k])];
@@ -95,7 +105,8 @@ bool System::neighboursStale() const {
 }
 
 bool System::forceListStale() const {
-  const double half_gap = 0.5 * forceGap();
+  // Less the offsets' rounding, so that no particle ever moves more than half the gap unseen.
+  const double half_gap = 0.5 * forceGap() - BuildPositions::kOffsetRounding * params_.skin;
   return max_displacement2_ > half_gap * half_gap;
 }
 
@@ -110,18 +121,22 @@ void System::updateNeighbours() {
 void System::rebuild() {
   const std::size_t n = particles_.size();
   const double cell = 2.0 * maxRadius() + params_.skin;
-  grid_.build(particles_.pos(0), particles_.pos(1), particles_.pos(2), n, cell);
+  // The grid serves this search only: between searches its memory is free.
+  CellGrid grid;
+  grid.build(particles_.pos(0), particles_.pos(1), particles_.pos(2), n, cell);
 
+  spellOutIndexAtBuild();
   AlignedVector<std::int32_t> new_to_old(index_at_build_);
   if (params_.sort_by_cell) {
-    const auto order = grid_.sortedOrder();
+    const auto order = grid.sortedOrder();
     particles_.permute(order);
     for (std::size_t k = 0; k < n; ++k) new_to_old[k] = index_at_build_[static_cast<std::size_t>(order[k])];
-    grid_.adoptSortedOrder();
+    grid.adoptSortedOrder();
   }
+  particles_.releaseSlack();
 
   const int h = historySize(law_);
-  buildCandidateList(particles_, grid_, params_.skin, candidates_);
+  buildCandidateList(particles_, grid, params_.skin, candidates_);
   PairList fresh_pairs;
   buildPairList(particles_, candidates_, forceGap(), h, new_to_old, pairs_, fresh_pairs);
   pairs_ = std::move(fresh_pairs);
@@ -129,12 +144,9 @@ void System::rebuild() {
   buildWallContactList(particles_, walls_, params_.skin, h, new_to_old, wall_contacts_, fresh_walls);
   wall_contacts_ = std::move(fresh_walls);
 
-  for (int c = 0; c < 3; ++c) {
-    reference_.x[c].assign(particles_.pos(c), particles_.pos(c) + n);
-    search_positions_.x[c].assign(particles_.pos(c), particles_.pos(c) + n);
-  }
-  index_at_build_.resize(n);
-  for (std::size_t i = 0; i < n; ++i) index_at_build_[i] = static_cast<std::int32_t>(i);
+  const double* const x[3] = {particles_.pos(0), particles_.pos(1), particles_.pos(2)};
+  built_at_.reset(x, n);
+  AlignedVector<std::int32_t>().swap(index_at_build_);  // every particle where it was built
   for (Wall& w : walls_) w.travel_since_build = 0.0;
   max_displacement2_ = 0.0;
   travel_before_refresh_ = 0.0;
@@ -148,8 +160,7 @@ void System::rebuild() {
 void System::refreshForceList() {
   const std::size_t n = particles_.size();
   const double *x = particles_.pos(0), *y = particles_.pos(1), *z = particles_.pos(2);
-  const double *sx = search_positions_.x[0].data(), *sy = search_positions_.x[1].data(),
-               *sz = search_positions_.x[2].data();
+  const double *sx = built_at_.search[0].data(), *sy = built_at_.search[1].data(), *sz = built_at_.search[2].data();
   const double travel2 = reduceBlocks(
       n, 0.0,
       [&](std::size_t begin, std::size_t end) {
@@ -165,7 +176,12 @@ void System::refreshForceList() {
   PairList fresh_pairs;
   buildPairList(particles_, candidates_, forceGap(), historySize(law_), {}, pairs_, fresh_pairs);
   pairs_ = std::move(fresh_pairs);
-  for (int c = 0; c < 3; ++c) reference_.x[c].assign(particles_.pos(c), particles_.pos(c) + n);
+  for (int c = 0; c < 3; ++c) {
+    const double* xc = particles_.pos(c);
+    const double* sc = built_at_.search[c].data();
+    float* offset = built_at_.refresh_offset[c].data();
+    for (std::size_t i = 0; i < n; ++i) offset[i] = static_cast<float>(xc[i] - sc[i]);
+  }
   max_displacement2_ = 0.0;
   ++refreshes_;
 }
@@ -198,7 +214,7 @@ void System::step() {
   std::visit(
       [&](const auto& law) {
         computePairForces(law, particles_, pairs_, motion_.dt);
-        max_displacement2_ = updateParticles(law, motion_, walls_, pairs_, wall_contacts_, reference_, particles_);
+        max_displacement2_ = updateParticles(law, motion_, walls_, pairs_, wall_contacts_, built_at_, particles_);
       },
       law_);
   reduceWallForces();
@@ -219,7 +235,7 @@ void System::computeForces() {
   std::visit(
       [&](const auto& law) {
         computePairForces(law, particles_, pairs_, 0.0);
-        updateParticles(law, still, walls_, pairs_, wall_contacts_, reference_, particles_);
+        updateParticles(law, still, walls_, pairs_, wall_contacts_, built_at_, particles_);
       },
       law_);
   pairs_.history = pair_history;
@@ -291,22 +307,35 @@ std::size_t bytesOf(const V& v) {
 }
 }  // namespace
 
+std::vector<MemoryPart> System::memoryBreakdown() const {
+  ParticleStore& store = const_cast<ParticleStore&>(particles_);
+  std::size_t particle_columns = bytesOf(store.rawFlags()) + bytesOf(store.rawIds());
+  for (std::size_t c = 0; c < store.columnCount(); ++c) particle_columns += bytesOf(store.rawColumn(c));
+  std::size_t history = 0, wall_contacts = 0, positions_at_builds = 0;
+  for (const auto& h : pairs_.history) history += bytesOf(h);
+  wall_contacts += bytesOf(wall_contacts_.row_start) + bytesOf(wall_contacts_.wall) +
+                   bytesOf(wall_contacts_.stiffness) + bytesOf(wall_contacts_.normal_force);
+  for (const auto& h : wall_contacts_.history) wall_contacts += bytesOf(h);
+  for (int c = 0; c < 3; ++c) {
+    wall_contacts += bytesOf(wall_contacts_.force[c]) + bytesOf(wall_contacts_.moment[c]);
+    positions_at_builds += bytesOf(built_at_.search[c]) + bytesOf(built_at_.refresh_offset[c]);
+  }
+  return {
+      {"particles", particle_columns},
+      {"candidates", bytesOf(candidates_.second) + bytesOf(candidates_.row_start)},
+      {"force_list_index", bytesOf(pairs_.first) + bytesOf(pairs_.second) + bytesOf(pairs_.row_start) +
+                               bytesOf(pairs_.partner_start) + bytesOf(pairs_.partner_slot)},
+      {"force_list_results", bytesOf(pairs_.result)},
+      {"force_list_history", history},
+      {"wall_contacts", wall_contacts},
+      {"positions_at_builds", positions_at_builds},
+      {"index_at_build", bytesOf(index_at_build_)},
+  };
+}
+
 std::size_t System::memoryBytes() const {
   std::size_t b = 0;
-  ParticleStore& store = const_cast<ParticleStore&>(particles_);
-  for (std::size_t c = 0; c < store.columnCount(); ++c) b += bytesOf(store.rawColumn(c));
-  b += bytesOf(store.rawFlags()) + bytesOf(store.rawIds());
-  b += bytesOf(candidates_.first) + bytesOf(candidates_.second) + bytesOf(candidates_.row_start);
-  b += bytesOf(pairs_.first) + bytesOf(pairs_.second) + bytesOf(pairs_.row_start) + bytesOf(pairs_.partner_start) +
-       bytesOf(pairs_.partner_slot) + bytesOf(pairs_.result);
-  for (const auto& h : pairs_.history) b += bytesOf(h);
-  b += bytesOf(wall_contacts_.row_start) + bytesOf(wall_contacts_.wall) + bytesOf(wall_contacts_.stiffness) +
-       bytesOf(wall_contacts_.normal_force);
-  for (const auto& h : wall_contacts_.history) b += bytesOf(h);
-  for (int c = 0; c < 3; ++c)
-    b += bytesOf(wall_contacts_.force[c]) + bytesOf(wall_contacts_.moment[c]) + bytesOf(reference_.x[c]) +
-         bytesOf(search_positions_.x[c]);
-  b += bytesOf(index_at_build_) + grid_.memoryBytes();
+  for (const MemoryPart& part : memoryBreakdown()) b += part.bytes;
   return b;
 }
 

@@ -7,6 +7,7 @@
 #include <span>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "cell_grid.h"
@@ -19,6 +20,12 @@
 #include "walls.h"
 
 namespace dem {
+
+// One part of what a system holds in memory.
+struct MemoryPart {
+  std::string_view what;
+  std::size_t bytes;
+};
 
 // A time step the case asked for that the system cannot integrate stably.
 class TimeStepError : public std::runtime_error {
@@ -105,8 +112,10 @@ class System {
   // measurements see the present state (for example right after setup).
   void computeForces();
 
-  // Bytes held by particles, neighbour lists, wall contacts and the cell grid.
+  // Bytes held by particles, neighbour lists, wall contacts and the cell grid
+  // (allocated capacity, not only what is in use), in total and by part.
   std::size_t memoryBytes() const;
+  std::vector<MemoryPart> memoryBreakdown() const;
 
   PairList& mutablePairs() { return pairs_; }
   WallContactList& mutableWallContacts() { return wall_contacts_; }
@@ -120,6 +129,7 @@ class System {
   bool forceListStale() const;
   double forceGap() const { return params_.force_gap_fraction * params_.skin; }
   void revalidateTimeStep();
+  void spellOutIndexAtBuild();
   void rebuild();
   void refreshForceList();
   void reduceWallForces();
@@ -130,20 +140,19 @@ class System {
   MotionParams motion_;
   ParticleStore particles_;
   std::vector<Wall> walls_;
-  CellGrid grid_;
   CandidateList candidates_;
   PairList pairs_;
   WallContactList wall_contacts_;
-  ReferencePositions reference_;  // positions at the last force-list build
-  // Index at the last build of each current particle (-1: added since).
+  // Index at the last build of each current particle (-1: added since);
+  // empty while no particle has been added or deleted since.
   AlignedVector<std::int32_t> index_at_build_;
   bool rebuild_requested_ = true;
   // Largest squared displacement of a particle since the force list was built, m^2.
   double max_displacement2_ = 0.0;
-  // Positions at the cell search, and the largest displacement from them at
-  // the last force-list refresh (m): the candidates hold while that plus the
-  // displacement since the refresh stays below half the skin.
-  ReferencePositions search_positions_;
+  // Positions at the cell search and at the last force-list build, and the
+  // largest displacement from the search at that build (m): the candidates
+  // hold while that plus the displacement since the refresh stays below half the skin.
+  BuildPositions built_at_;
   double travel_before_refresh_ = 0.0;
   double auto_dt_safety_ = 0.0;  // > 0: automatic time step
   double time_ = 0.0;

@@ -11,7 +11,9 @@ namespace dem {
 
 namespace {
 
-constexpr std::uint32_t kSystemStateVersion = 3;  // 2: walls save their stack id; 3: the two-level neighbour lists
+constexpr std::uint32_t kSystemStateVersion = 4;  // 2: walls save their stack id; 3: the two-level neighbour lists;
+                                                  // 4: no force, torque or inertia columns, float refresh
+                                                  //    offsets, no candidates.first, index_at_build may be empty
 // More history columns than any law could have: anything above is damage.
 constexpr std::uint64_t kMaxHistoryColumns = 64;
 
@@ -25,7 +27,7 @@ static_assert(sizeof(MotionParams) == 40, "MotionParams changed: save and load t
 static_assert(sizeof(LinearSpringParams) == 56, "LinearSpringParams changed: save and load the new field below");
 static_assert(sizeof(PairList) == 168, "PairList changed: save and load the new array below");
 static_assert(sizeof(WallContactList) == 264, "WallContactList changed: save and load the new array below");
-static_assert(sizeof(System) == 1232,
+static_assert(sizeof(System) == 1008,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 
@@ -103,7 +105,10 @@ struct Loader {
   }
 };
 
+constexpr const char* kAxes[3] = {"x", "y", "z"};
+
 // P is T or const T: one function serves both directions.
+
 template <class IO, class P>
 void transferLinearSpring(IO& io, P& p) {
   io("law.stiffness_mode", p.stiffness_mode, LinearSpringParams::StiffnessMode::Constant);
@@ -175,7 +180,6 @@ void transferWall(IO& io, W& w, std::size_t index) {
 
 template <class IO, class L>
 void transferCandidates(IO& io, L& candidates) {
-  io("candidates.first", candidates.first);
   io("candidates.second", candidates.second);
   io("candidates.row_start", candidates.row_start);
 }
@@ -193,7 +197,6 @@ void transferPairs(IO& io, L& pairs) {
 
 template <class IO, class L>
 void transferWallContacts(IO& io, L& wc) {
-  static constexpr const char* kAxes[3] = {"x", "y", "z"};
   io("wall_contacts.row_start", wc.row_start);
   io("wall_contacts.wall", wc.wall);
   io.columns("wall_contacts.history", wc.history);
@@ -203,14 +206,10 @@ void transferWallContacts(IO& io, L& wc) {
   io("wall_contacts.normal_force", wc.normal_force);
 }
 
-template <class IO, class R, class I>
-void transferBuildState(IO& io, R& reference, R& search_positions, I& index_at_build) {
-  io("neighbours.reference.x", reference.x[0]);
-  io("neighbours.reference.y", reference.x[1]);
-  io("neighbours.reference.z", reference.x[2]);
-  io("neighbours.search_positions.x", search_positions.x[0]);
-  io("neighbours.search_positions.y", search_positions.x[1]);
-  io("neighbours.search_positions.z", search_positions.x[2]);
+template <class IO, class B, class I>
+void transferBuildState(IO& io, B& built_at, I& index_at_build) {
+  for (int c = 0; c < 3; ++c) io(std::string("neighbours.search_positions.") + kAxes[c], built_at.search[c]);
+  for (int c = 0; c < 3; ++c) io(std::string("neighbours.refresh_offset.") + kAxes[c], built_at.refresh_offset[c]);
   io("neighbours.index_at_build", index_at_build);
 }
 
@@ -349,7 +348,7 @@ void saveSystemState(const System& s, StateWriter& out) {
   transferCandidates(io, s.candidates_);
   transferPairs(io, s.pairs_);
   transferWallContacts(io, s.wall_contacts_);
-  transferBuildState(io, s.reference_, s.search_positions_, s.index_at_build_);
+  transferBuildState(io, s.built_at_, s.index_at_build_);
 }
 
 void loadSystemState(System& s, StateReader& in) {
@@ -396,9 +395,9 @@ void loadSystemState(System& s, StateReader& in) {
   transferPairs(io, pairs);
   WallContactList contacts;
   transferWallContacts(io, contacts);
-  ReferencePositions reference, search_positions;
+  BuildPositions built_at;
   AlignedVector<std::int32_t> index_at_build;
-  transferBuildState(io, reference, search_positions, index_at_build);
+  transferBuildState(io, built_at, index_at_build);
 
   // Consistency. Lists not rebuilt since particles changed describe the
   // particles of the last build, whose count is their row count.
@@ -412,11 +411,9 @@ void loadSystemState(System& s, StateReader& in) {
   const int h = historySize(law);
   const bool current = !clock.rebuild_requested;
 
-  const std::size_t candidate_count = candidates.first.size();
+  const std::size_t candidate_count = candidates.second.size();
   const std::size_t candidate_rows = rowsOf(candidates.row_start);
-  checkSize("candidates.second", candidates.second.size(), candidate_count);
   checkOffsets("candidates.row_start", candidates.row_start, candidate_rows, candidate_count);
-  checkRange("candidates.first", candidates.first, 0, static_cast<std::int64_t>(candidate_rows));
   checkRange("candidates.second", candidates.second, 0, static_cast<std::int64_t>(candidate_rows));
 
   const std::size_t slots = pairs.first.size();
@@ -443,21 +440,29 @@ void loadSystemState(System& s, StateReader& in) {
   checkSize("wall_contacts.normal_force", contacts.normal_force.size(), entries);
   checkHistory("wall_contacts.history", contacts.history, h, entries, current);
 
-  checkSize("neighbours.index_at_build", index_at_build.size(), n);
+  // Empty: every particle is where it was at the last build.
+  if (!index_at_build.empty()) checkSize("neighbours.index_at_build", index_at_build.size(), n);
   // A rebuild looks each particle's old index up in the old lists (an empty
   // list is not consulted).
   std::int64_t old_rows = std::numeric_limits<std::int32_t>::max();
   if (slots > 0) old_rows = std::min<std::int64_t>(old_rows, static_cast<std::int64_t>(pair_rows));
   if (entries > 0) old_rows = std::min<std::int64_t>(old_rows, static_cast<std::int64_t>(contact_rows));
   checkRange("neighbours.index_at_build", index_at_build, -1, old_rows);
+  if (index_at_build.empty() && static_cast<std::int64_t>(n) > old_rows)
+    inconsistent(
+        "neighbours.index_at_build is empty (no particle moved in the lists) but there are more particles than rows");
   if (current) {
     // The next step may use the lists as they are.
     checkSize("candidates.row_start rows", candidate_rows, n);
     checkSize("pairs.row_start rows", pair_rows, n);
     checkSize("wall_contacts.row_start rows", contact_rows, n);
     for (int c = 0; c < 3; ++c) {
-      checkSize("neighbours.reference", reference.x[c].size(), n);
-      checkSize("neighbours.search_positions", search_positions.x[c].size(), n);
+      checkSize("neighbours.search_positions", built_at.search[c].size(), n);
+      checkSize("neighbours.refresh_offset", built_at.refresh_offset[c].size(), n);
+      // An offset is under half the skin; a NaN would hide every displacement.
+      for (const float offset : built_at.refresh_offset[c])
+        if (!(std::abs(offset) <= params.skin))
+          inconsistent("neighbours.refresh_offset holds a value that is not finite or exceeds the skin");
     }
   }
 
@@ -470,8 +475,7 @@ void loadSystemState(System& s, StateReader& in) {
   s.candidates_ = std::move(candidates);
   s.pairs_ = std::move(pairs);
   s.wall_contacts_ = std::move(contacts);
-  s.reference_ = std::move(reference);
-  s.search_positions_ = std::move(search_positions);
+  s.built_at_ = std::move(built_at);
   s.index_at_build_ = std::move(index_at_build);
   s.time_ = clock.time;
   s.steps_ = clock.steps;

@@ -36,6 +36,7 @@ BenchResult runBench(const std::string& packing_path, std::uint64_t steps, int t
 
   r.contacts_per_particle_end = contactsPerParticle(system);
   r.memory_bytes = system.memoryBytes();
+  for (const MemoryPart& part : system.memoryBreakdown()) r.memory_parts.emplace_back(part.what, part.bytes);
   return r;
 }
 
@@ -49,8 +50,23 @@ std::string formatBenchResult(const BenchResult& r) {
                 r.nsPerParticleStep(), r.contacts_per_particle_start, r.contacts_per_particle_end,
                 static_cast<unsigned long long>(r.rebuilds), static_cast<unsigned long long>(r.refreshes),
                 r.bytesPerParticle(), r.build.c_str());
-  return buf;
+  std::string text = buf;
+  // Where the bytes go: one line per part, per particle.
+  for (const auto& [what, bytes] : r.memory_parts) {
+    std::snprintf(buf, sizeof buf, "bytes_per_particle_%s: %.1f\n", what.c_str(),
+                  static_cast<double>(bytes) / static_cast<double>(r.particles));
+    text += buf;
+  }
+  return text;
 }
+
+namespace {
+nlohmann::json memoryParts(const BenchResult& r) {
+  nlohmann::json parts = nlohmann::json::object();
+  for (const auto& [what, bytes] : r.memory_parts) parts[what] = bytes;
+  return parts;
+}
+}  // namespace
 
 nlohmann::json toJson(const BenchResult& r) {
   return {{"particles", r.particles},
@@ -64,6 +80,7 @@ nlohmann::json toJson(const BenchResult& r) {
           {"rebuilds", r.rebuilds},
           {"refreshes", r.refreshes},
           {"bytes_per_particle", r.bytesPerParticle()},
+          {"memory_bytes_by_part", memoryParts(r)},
           {"build", r.build}};
 }
 

@@ -4,6 +4,8 @@
 #include <cstdint>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <utility>
+#include <vector>
 
 namespace dem {
 
@@ -17,6 +19,7 @@ struct BenchResult {
   std::uint64_t rebuilds = 0;    // cell searches (candidate list) inside the timed loop
   std::uint64_t refreshes = 0;   // force-list refreshes from the candidates inside the timed loop
   std::size_t memory_bytes = 0;  // particles, neighbour lists, wall contacts, cell grid at the end
+  std::vector<std::pair<std::string, std::size_t>> memory_parts;  // the same bytes, by part
   std::string build;
 
   double bytesPerParticle() const { return static_cast<double>(memory_bytes) / static_cast<double>(particles); }

@@ -659,4 +659,16 @@ TEST(CheckpointState, InconsistentContentIsRefusedBeforeItChangesTheSystem) {
     EXPECT_STATE_ERROR(loadFromString(s, bytes), "neighbour displacement bounds are negative or not finite");
     EXPECT_EQ(s.stepCount(), 0u);
   }
+  // A force-list offset that is not finite, or larger than the skin (the
+  // single-precision offsets are only exact below half of it).
+  for (const float bad : {std::numeric_limits<float>::quiet_NaN(), 1.0f}) {
+    std::string bytes = saveToString(buildSmallBox());
+    std::memcpy(bytes.data() + elementsOf(bytes, "neighbours.refresh_offset.y"), &bad, sizeof bad);
+    resealChecksum(bytes);
+    System s = buildBox(sandLaw());
+    EXPECT_STATE_ERROR(loadFromString(s, bytes),
+                       "checkpoint engine state is inconsistent: neighbours.refresh_offset holds a value that is not "
+                       "finite or exceeds the skin");
+    EXPECT_EQ(s.stepCount(), 0u);
+  }
 }

@@ -19,7 +19,7 @@ System twoSpheres(const LinearSpringParams& law, double r1, double r2, double di
 
 Eigen::Vector3d forceOnId(const System& s, std::int64_t id) {
   const std::size_t i = indexOfId(s.particles(), id);
-  return {s.particles().force(0)[i], s.particles().force(1)[i], s.particles().force(2)[i]};
+  return netForce(s, i);
 }
 
 }  // namespace

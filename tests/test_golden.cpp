@@ -44,7 +44,7 @@ Golden measure() {
       s, Region::box(Eigen::Vector3d::Zero(), Eigen::Vector3d(side, side, s.walls()[5].origin.z())))(2, 2);
   g.lid_force_z = s.walls()[5].force.z();
   const ParticleStore& p = s.particles();
-  g.force_id5_x = p.force(0)[indexOfId(p, 5)];
+  g.force_id5_x = netForce(s, indexOfId(p, 5)).x();
   g.position_id1_z = p.pos(2)[indexOfId(p, 1)];
   g.spin_id9_y = p.angVel(1)[indexOfId(p, 9)];
   g.contacts = coordination(s).contacts;

@@ -129,8 +129,7 @@ TEST(History, SurvivesFrequentRebuildsAndReordering) {
     std::vector<double> by_id(3 * s.particles().size());
     for (std::size_t i = 0; i < s.particles().size(); ++i)
       for (int c = 0; c < 3; ++c)
-        by_id[3 * static_cast<std::size_t>(s.particles().ids()[i]) + static_cast<std::size_t>(c)] =
-            s.particles().force(c)[i];
+        by_id[3 * static_cast<std::size_t>(s.particles().ids()[i]) + static_cast<std::size_t>(c)] = netForce(s, i)[c];
     return std::pair{by_id, coordination(s).contacts};
   };
   const auto [plain, contacts] = run(false);
@@ -173,7 +172,7 @@ TEST(History, FlipsSignWhenAPairSwapsOrder) {
       const int order = indexOfId(p, 0) < indexOfId(p, 1);
       order_changes += last >= 0 && order != last;
       last = order;
-      fx.push_back(p.force(0)[indexOfId(p, 0)]);
+      fx.push_back(netForce(s, indexOfId(p, 0)).x());
     }
     return fx;
   };
@@ -202,7 +201,7 @@ TEST(Spin, CounterRotatingGearsFeelNoFrictionAndCoRotatingOnesDo) {
     s.particles().setAngularVelocity(1, Eigen::Vector3d(0, 0, spin_b));
     s.setTimeStep(1e-8);
     s.step();  // fixed particles keep their place; the contact sees one step of spin
-    return std::pair{s.particles().force(1)[0], s.particles().torque(2)[0]};
+    return std::pair{netForce(s, 0).y(), pairTorque(s, 0).z()};
   };
   const auto [gear_fy, gear_tz] = tangentialForce(-100.0);
   EXPECT_NEAR(gear_fy, 0.0, 1e-15);

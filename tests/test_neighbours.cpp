@@ -21,10 +21,11 @@ template <class List>
 std::set<IdPair> listedPairs(const System& s, const List& list) {
   const ParticleStore& p = s.particles();
   std::set<IdPair> out;
-  for (std::size_t k = 0; k < list.size(); ++k) {
-    const std::int64_t a = p.ids()[list.first[k]], b = p.ids()[list.second[k]];
-    out.insert({std::min(a, b), std::max(a, b)});
-  }
+  for (std::size_t i = 0; i + 1 < list.row_start.size(); ++i)
+    for (std::int32_t k = list.row_start[i]; k < list.row_start[i + 1]; ++k) {
+      const std::int64_t a = p.ids()[i], b = p.ids()[list.second[static_cast<std::size_t>(k)]];
+      out.insert({std::min(a, b), std::max(a, b)});
+    }
   return out;
 }
 
@@ -48,7 +49,9 @@ void expectRowsAreWellFormed(const List& list, std::size_t n) {
   ASSERT_EQ(list.row_start.size(), n + 1);
   for (std::size_t i = 0; i < n; ++i)
     for (std::int32_t k = list.row_start[i]; k < list.row_start[i + 1]; ++k) {
-      EXPECT_EQ(list.first[static_cast<std::size_t>(k)], static_cast<std::int32_t>(i));
+      if constexpr (requires { list.first; }) {
+        EXPECT_EQ(list.first[static_cast<std::size_t>(k)], static_cast<std::int32_t>(i));
+      }
       EXPECT_GT(list.second[static_cast<std::size_t>(k)], static_cast<std::int32_t>(i));
       if (k > list.row_start[i]) {
         EXPECT_GT(list.second[static_cast<std::size_t>(k)], list.second[static_cast<std::size_t>(k) - 1]);

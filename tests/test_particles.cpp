@@ -1,6 +1,7 @@
 // The particle store: schema, derived fields, ids through reordering and deletion.
 #include <gtest/gtest.h>
 
+#include "measurements.h"
 #include "test_support.h"
 
 using namespace dem;
@@ -32,7 +33,7 @@ TEST(ParticleStore, MassAndInertiaFollowRadiusDensityAndScaling) {
   store.add({Eigen::Vector3d::Zero(), r, kDensity}, scale);
   const double m = kDensity * 4.0 / 3.0 * kPi * r * r * r;
   EXPECT_NEAR(store.mass()[0], m, 1e-15 * m);
-  EXPECT_NEAR(store.inertia()[0], 0.4 * m * r * r, 1e-15 * m * r * r);
+  EXPECT_NEAR(store.momentOfInertia(0), 0.4 * m * r * r, 1e-15 * m * r * r);
   EXPECT_NEAR(store.invMass()[0], 1.0 / (m * scale), 1e-12 / (m * scale));
   store.applyMassScale(1.0);
   EXPECT_NEAR(store.invMass()[0], 1.0 / m, 1e-12 / m);
@@ -79,7 +80,7 @@ TEST(System, DeletingParticlesKeepsTheOthersContactHistory) {
       s.removeParticles(doomed);
     }
     s.run(20);
-    return s.particles().force(0)[indexOfId(s.particles(), 1)];
+    return netForce(s, indexOfId(s.particles(), 1)).x();
   };
   const double kept = build(false), after_delete = build(true);
   EXPECT_GT(kept, 0.0);

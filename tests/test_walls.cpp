@@ -17,9 +17,7 @@ double seriesStiffness(double r, double kw) {
   return kb * kw / (kb + kw);
 }
 
-Eigen::Vector3d particleForce(const System& s, std::size_t i) {
-  return {s.particles().force(0)[i], s.particles().force(1)[i], s.particles().force(2)[i]};
-}
+Eigen::Vector3d particleForce(const System& s, std::size_t i) { return netForce(s, i); }
 }  // namespace
 
 TEST(Walls, PlanePushesAlongItsNormalWithSeriesStiffness) {
@@ -156,7 +154,8 @@ TEST(Walls, ASphereCrossingBetweenOffsetRingsFeelsAContinuousForce) {
       force.push_back(particleForce(s, 0).norm());
     }
     double largest_jump = 0.0;
-    for (std::size_t q = 1; q < force.size(); ++q) largest_jump = std::max(largest_jump, std::abs(force[q] - force[q - 1]));
+    for (std::size_t q = 1; q < force.size(); ++q)
+      largest_jump = std::max(largest_jump, std::abs(force[q] - force[q - 1]));
     const double end_overlap = side > 0 ? 0.0 : overlap + offset;  // under the lip, or pressed into the lower ring
     EXPECT_NEAR(force.front(), k * overlap, 1e-9 * k * overlap) << "side " << side;
     EXPECT_NEAR(force.back(), k * end_overlap, 1e-9 * k * overlap) << "side " << side;
@@ -178,10 +177,10 @@ TEST(Walls, ASphereKeepsItsTangentialSpringFromRingToRing) {
   System s = makeSystem(sandLaw());
   s.addParticle({Eigen::Vector3d(R - kR + overlap, 0, junction + crossing_rise), kR, kDensity, Eigen::Vector3d::Zero(),
                  flag::kFixed});
-  const std::size_t lower =
-      s.addWall(Wall::cylinder("ring0", Eigen::Vector3d::Zero(), R, 0.0, junction).withMaterial(kWallStiffness, mu).inStack(0));
-  const std::size_t upper =
-      s.addWall(Wall::cylinder("ring1", Eigen::Vector3d::Zero(), R, junction, 2e-3).withMaterial(kWallStiffness, mu).inStack(0));
+  const std::size_t lower = s.addWall(
+      Wall::cylinder("ring0", Eigen::Vector3d::Zero(), R, 0.0, junction).withMaterial(kWallStiffness, mu).inStack(0));
+  const std::size_t upper = s.addWall(
+      Wall::cylinder("ring1", Eigen::Vector3d::Zero(), R, junction, 2e-3).withMaterial(kWallStiffness, mu).inStack(0));
   for (std::size_t w : {lower, upper}) s.walls()[w].velocity = Eigen::Vector3d(0, 0, u);
   s.setTimeStep(dt);
   for (int step = 1; step < slip - 2; ++step) {
