@@ -38,7 +38,9 @@ struct SystemParams {
   // The force list's gap as a fraction of the skin, in (0, 1]: candidates
   // closer than it are evaluated, and the list is refreshed from the
   // candidates when a particle has moved half of it. 1: every candidate.
-  double force_gap_fraction = 0.2;
+  // A twentieth: a refresh costs about 64 ns per particle (15k race packing,
+  // 1 thread), and a list of nearly only contacts is the smallest and fastest.
+  double force_gap_fraction = 0.05;
   double mass_scale = 1.0;                            // density scaling factor for inertia (1: none), -
   double local_damping = 0.0;                         // PFC local damping coefficient alpha, -
   Eigen::Vector3d gravity = Eigen::Vector3d::Zero();  // m/s^2

@@ -146,9 +146,10 @@ TEST(NeighbourSearch, RebuildsOnlyWhenHalfTheSkinIsUsed) {
 // refreshed every 1 um of travel without a cell search, and the cell search
 // comes when the travel adds up to half the skin.
 TEST(NeighbourSearch, RefreshesTheForceListEveryHalfGapAndSearchesEveryHalfSkin) {
-  const double skin = 1e-5;
-  System s = makeSystem(sandLaw(0.0), skin);
-  ASSERT_DOUBLE_EQ(s.params().force_gap_fraction, 0.2);
+  SystemParams sp;
+  sp.skin = 1e-5;
+  sp.force_gap_fraction = 0.2;
+  System s(linearSpringLaw(sandLaw(0.0)), sp);
   s.addParticle({Eigen::Vector3d::Zero(), 1e-4, 1e12, Eigen::Vector3d(0.1, 0, 0)});
   s.setTimeStep(1e-6);  // 0.1 um per step
   s.step();
