@@ -172,6 +172,7 @@ double kineticEnergy(const System& system) {
 }
 
 Eigen::Vector3d netForce(const System& system, std::size_t i) {
+  requireCurrentLists(system);
   const ParticleStore& p = system.particles();
   const Eigen::Vector3d body = p.mass()[i] * system.params().gravity;
   double f[3] = {body.x(), body.y(), body.z()}, arm[3] = {0.0, 0.0, 0.0};
@@ -184,6 +185,7 @@ Eigen::Vector3d netForce(const System& system, std::size_t i) {
 }
 
 Eigen::Vector3d pairTorque(const System& system, std::size_t i) {
+  requireCurrentLists(system);
   double f[3] = {0.0, 0.0, 0.0}, arm[3] = {0.0, 0.0, 0.0};
   system.pairs().slots().accumulate(i, f, arm);
   return system.particles().radius()[i] * Eigen::Vector3d(arm[0], arm[1], arm[2]);

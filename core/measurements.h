@@ -38,9 +38,11 @@ double kineticEnergy(const System& system);
 // contact force magnitude (pair and wall contacts), -. Zero without contacts.
 double unbalancedForceRatio(const System& system);
 
-// The net force on particle i (N) at the last force evaluation: gravity, its
-// pair contacts and its wall contacts, summed as the step summed them, so it
-// is the force the step integrated, to the bit.
+// The net force on particle i (N) at the last force evaluation, before local
+// damping: gravity, its pair contacts and its wall contacts, summed as the
+// step summed them, so it has the step's bits. A rebuild since (which
+// reorders the particles and so the sums) keeps it only to rounding. Requires
+// current neighbour lists.
 Eigen::Vector3d netForce(const System& system, std::size_t i);
 // The torque on particle i from its pair contacts (N m) at the last force
 // evaluation; wall contacts are not included (their normals are not kept).

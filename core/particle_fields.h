@@ -1,6 +1,6 @@
 // The particle schema: every per-particle field declared once, with its type,
-// component count and SI unit. The store, the result writer and checkpoints all
-// iterate this list instead of naming fields one by one. Forces are not
+// component count and SI unit. The store and checkpoints iterate this list
+// instead of naming fields one by one. Forces are not
 // fields: they live in the pair slots and wall contacts, and the step sums
 // them per block (measurements.h gives a particle's net force).
 #pragma once

@@ -98,7 +98,9 @@ double System::maxRadius() const {
 bool System::neighboursStale() const {
   if (rebuild_requested_) return true;
   const double half_skin = 0.5 * params_.skin;
-  if (travel_before_refresh_ + std::sqrt(max_displacement2_) > half_skin) return true;
+  // Less the rounding of the single-precision offsets behind max_displacement2_.
+  const double particle_bound = half_skin - BuildPositions::kOffsetRounding * params_.skin;
+  if (travel_before_refresh_ + std::sqrt(max_displacement2_) > particle_bound) return true;
   for (const Wall& w : walls_)
     if (w.travel_since_build > half_skin) return true;
   return false;
@@ -106,7 +108,7 @@ bool System::neighboursStale() const {
 
 bool System::forceListStale() const {
   // Less the offsets' rounding, so that no particle ever moves more than half the gap unseen.
-  const double half_gap = 0.5 * forceGap() - BuildPositions::kOffsetRounding * params_.skin;
+  const double half_gap = std::max(0.0, 0.5 * forceGap() - BuildPositions::kOffsetRounding * params_.skin);
   return max_displacement2_ > half_gap * half_gap;
 }
 

@@ -114,8 +114,9 @@ class System {
   // measurements see the present state (for example right after setup).
   void computeForces();
 
-  // Bytes held by particles, neighbour lists, wall contacts and the cell grid
-  // (allocated capacity, not only what is in use), in total and by part.
+  // Bytes held between steps by particles, neighbour lists, wall contacts and
+  // positions at the builds (allocated capacity, not only what is in use), in
+  // total and by part. The cell grid exists only during a search.
   std::size_t memoryBytes() const;
   std::vector<MemoryPart> memoryBreakdown() const;
 

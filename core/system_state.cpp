@@ -311,6 +311,8 @@ void checkParticles(ParticleStore& p) {
 
 }  // namespace
 
+std::uint32_t systemStateVersion() { return kSystemStateVersion; }
+
 void saveSystemState(const System& s, StateWriter& out) {
   Saver io{out};
   out.write("system.version", kSystemStateVersion);
@@ -459,10 +461,13 @@ void loadSystemState(System& s, StateReader& in) {
     for (int c = 0; c < 3; ++c) {
       checkSize("neighbours.search_positions", built_at.search[c].size(), n);
       checkSize("neighbours.refresh_offset", built_at.refresh_offset[c].size(), n);
-      // An offset is under half the skin; a NaN would hide every displacement.
+      // An offset is under half the skin (a little over, by rounding); a NaN
+      // here or in a search position would hide every displacement.
       for (const float offset : built_at.refresh_offset[c])
         if (!(std::abs(offset) <= params.skin))
           inconsistent("neighbours.refresh_offset holds a value that is not finite or exceeds the skin");
+      for (const double x : built_at.search[c])
+        if (!std::isfinite(x)) inconsistent("neighbours.search_positions holds a value that is not finite");
     }
   }
 

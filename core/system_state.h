@@ -9,10 +9,15 @@
 // Not saved: the cell grid, which is rebuilt from positions before any use.
 #pragma once
 
+#include <cstdint>
+
 #include "state_stream.h"
 #include "system.h"
 
 namespace dem {
+
+// The version of the engine state this build writes and reads.
+std::uint32_t systemStateVersion();
 
 // Writes the engine's blocks. The caller may write its own after them, then
 // calls out.finish().

@@ -31,6 +31,12 @@ void buildWallContactList(const ParticleStore& particles, std::span<const Wall> 
   const std::size_t entries = static_cast<std::size_t>(out.row_start[n]);
   out.wall.resize(entries);
   out.history.assign(static_cast<std::size_t>(history_size), AlignedVector<double>(entries, 0.0));
+  for (int c = 0; c < 3; ++c) {
+    out.force[c].assign(entries, 0.0);
+    out.moment[c].assign(entries, 0.0);
+  }
+  out.stiffness.assign(entries, 0.0);
+  out.normal_force.assign(entries, 0.0);
   const bool has_past = previous.size() > 0 && static_cast<int>(previous.history.size()) == history_size;
 
 #pragma omp parallel for schedule(static)
@@ -43,20 +49,23 @@ void buildWallContactList(const ParticleStore& particles, std::span<const Wall> 
         for (std::int32_t o = previous.row_start[static_cast<std::size_t>(old_i)];
              o < previous.row_start[static_cast<std::size_t>(old_i) + 1]; ++o) {
           if (previous.wall[static_cast<std::size_t>(o)] != w) continue;
+          const std::size_t to = static_cast<std::size_t>(k), from = static_cast<std::size_t>(o);
           for (int h = 0; h < history_size; ++h)
-            out.history[static_cast<std::size_t>(h)][static_cast<std::size_t>(k)] =
-                previous.history[static_cast<std::size_t>(h)][static_cast<std::size_t>(o)];
+            out.history[static_cast<std::size_t>(h)][to] = previous.history[static_cast<std::size_t>(h)][from];
+          // The last force too, so that measurements between steps still see it.
+          if (previous.stiffness.size() == previous.size()) {
+            for (int c = 0; c < 3; ++c) {
+              out.force[c][to] = previous.force[c][from];
+              out.moment[c][to] = previous.moment[c][from];
+            }
+            out.stiffness[to] = previous.stiffness[from];
+            out.normal_force[to] = previous.normal_force[from];
+          }
         }
       }
       ++k;
     });
   }
-  for (int c = 0; c < 3; ++c) {
-    out.force[c].assign(entries, 0.0);
-    out.moment[c].assign(entries, 0.0);
-  }
-  out.stiffness.assign(entries, 0.0);
-  out.normal_force.assign(entries, 0.0);
 }
 
 }  // namespace dem

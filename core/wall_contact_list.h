@@ -33,7 +33,7 @@ struct WallContactList {
 };
 
 // Lists, for every particle, the walls whose surface is within skin of its
-// surface, and carries histories over from `previous` (see buildPairList).
+// surface, and carries histories and last forces over from `previous` (see buildPairList).
 void buildWallContactList(const ParticleStore& particles, std::span<const Wall> walls, double skin, int history_size,
                           std::span<const std::int32_t> new_to_old, const WallContactList& previous,
                           WallContactList& out);

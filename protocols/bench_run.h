@@ -18,7 +18,7 @@ struct BenchResult {
   double contacts_per_particle_end = 0.0;
   std::uint64_t rebuilds = 0;    // cell searches (candidate list) inside the timed loop
   std::uint64_t refreshes = 0;   // force-list refreshes from the candidates inside the timed loop
-  std::size_t memory_bytes = 0;  // particles, neighbour lists, wall contacts, cell grid at the end
+  std::size_t memory_bytes = 0;  // System::memoryBytes at the end
   std::vector<std::pair<std::string, std::size_t>> memory_parts;  // the same bytes, by part
   std::string build;
 

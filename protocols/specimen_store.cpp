@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <system_error>
 
+#include "system_state.h"
+
 namespace dem {
 
 namespace fs = std::filesystem;
@@ -43,7 +45,8 @@ void writeAll(const fs::path& p, const std::string& bytes) {
 
 std::string preparationKey(const Case& c) {
   std::uint64_t h = 14695981039346656037ull;
-  for (const unsigned char ch : c.preparationToml()) {
+  const std::string keyed = c.preparationToml() + "\nengine_state_version = " + std::to_string(systemStateVersion());
+  for (const unsigned char ch : keyed) {
     h ^= ch;
     h *= 1099511628211ull;
   }

@@ -27,7 +27,9 @@ struct StoredSpecimen {
   std::vector<std::filesystem::path> snapshots;  // the preparation's snapshots, in order
 };
 
-// 16 hex digits naming a case's preparation (FNV-1a of preparationToml()).
+// 16 hex digits naming a case's preparation (FNV-1a of preparationToml() and
+// the engine state version, so that a build whose checkpoints differ prepares
+// anew instead of refusing the stored state).
 std::string preparationKey(const Case& c);
 
 // The stored specimen of this case's preparation, if the store holds one.

@@ -13,7 +13,8 @@ using namespace dem::testing;
 namespace {
 
 struct Snapshot {
-  std::vector<double> state;  // every real column of every particle
+  std::vector<double> state;   // every real column of every particle
+  std::vector<double> forces;  // the last net force and pair torque of every particle
   std::vector<double> wall_forces;
   std::size_t contacts = 0;
   std::uint64_t rebuilds = 0;
@@ -37,6 +38,10 @@ Snapshot runPacking(int threads) {
     const auto& col = s.particles().rawColumn(c);
     snap.state.insert(snap.state.end(), col.begin(), col.end());
   }
+  for (std::size_t i = 0; i < s.particles().size(); ++i) {
+    const Eigen::Vector3d f = netForce(s, i), t = pairTorque(s, i);
+    snap.forces.insert(snap.forces.end(), {f.x(), f.y(), f.z(), t.x(), t.y(), t.z()});
+  }
   for (const Wall& w : s.walls())
     for (int c = 0; c < 3; ++c) snap.wall_forces.push_back(w.force[c]);
   snap.contacts = coordination(s).contacts;
@@ -58,6 +63,7 @@ TEST(Determinism, SameResultsBitForBitOn1And2And4Threads) {
   for (int threads : {2, 4, 1}) {
     const Snapshot other = runPacking(threads);
     EXPECT_TRUE(bitwiseEqual(one.state, other.state)) << threads << " threads";
+    EXPECT_TRUE(bitwiseEqual(one.forces, other.forces)) << threads << " threads";
     EXPECT_TRUE(bitwiseEqual(one.wall_forces, other.wall_forces)) << threads << " threads";
     EXPECT_EQ(one.contacts, other.contacts);
   }

@@ -8,6 +8,7 @@
 #include <set>
 #include <utility>
 
+#include "measurements.h"
 #include "test_support.h"
 
 using namespace dem;
@@ -142,7 +143,7 @@ TEST(NeighbourSearch, RebuildsOnlyWhenHalfTheSkinIsUsed) {
   EXPECT_EQ(s.rebuildCount(), after_first + 1);
 }
 
-// A sphere moving at constant speed: the force list (gap 0.2 x 1 um) is
+// A sphere moving at constant speed: the force list (gap 0.2 x 10 um) is
 // refreshed every 1 um of travel without a cell search, and the cell search
 // comes when the travel adds up to half the skin.
 TEST(NeighbourSearch, RefreshesTheForceListEveryHalfGapAndSearchesEveryHalfSkin) {
@@ -199,13 +200,48 @@ std::vector<double> runPackingWithForceGap(double force_gap_fraction, std::uint6
 // Leaving out the pairs beyond the force gap changes nothing: they cannot
 // touch before the next refresh, and their force and history are zero.
 TEST(NeighbourSearch, TheForceListGivesTheBitsOfTheFullList) {
-  std::uint64_t refreshes_full = 0, refreshes_short = 0;
+  std::uint64_t refreshes_full = 0;
   const std::vector<double> full = runPackingWithForceGap(1.0, refreshes_full);
-  const std::vector<double> close = runPackingWithForceGap(0.2, refreshes_short);
   EXPECT_EQ(refreshes_full, 0u);
-  ASSERT_GT(refreshes_short, 2u) << "the run should refresh the force list";
-  ASSERT_EQ(full.size(), close.size());
-  EXPECT_EQ(std::memcmp(full.data(), close.data(), full.size() * sizeof(double)), 0);
+  for (double gap : {0.2, 0.05}) {  // 0.05: the default
+    std::uint64_t refreshes_short = 0;
+    const std::vector<double> close = runPackingWithForceGap(gap, refreshes_short);
+    ASSERT_GT(refreshes_short, 2u) << "the run should refresh the force list";
+    ASSERT_EQ(full.size(), close.size());
+    EXPECT_EQ(std::memcmp(full.data(), close.data(), full.size() * sizeof(double)), 0) << "gap " << gap;
+  }
+}
+
+// A cell search between steps (after an edit, a mass scale, a time step)
+// carries the last forces of pair and wall contacts, so a particle's net force
+// is still there, to rounding (the search reorders the sums).
+TEST(NeighbourSearch, ARebuildBetweenStepsKeepsTheNetForces) {
+  System s = makeSystem(sandLaw(), 2e-5, 0.7);
+  addSqueezedLattice(s, 6, 1e-4, 0.002, 0.002, 0.5, 5);
+  addBoxWalls(s, latticeSide(6, 1e-4, 0.002), 1e6, 0.475);
+  s.walls()[5].velocity = Eigen::Vector3d(0.0, 0.0, -1.0);
+  s.setTimeStep(1e-8);
+  s.run(2000);
+  auto byId = [&] {
+    std::map<std::int64_t, Eigen::Vector3d> out;
+    for (std::size_t i = 0; i < s.particles().size(); ++i) out[s.particles().ids()[i]] = netForce(s, i);
+    return out;
+  };
+  const auto before = byId();
+  const Coordination was = coordination(s);
+  ASSERT_GT(was.wall_contacts, 20u) << "the test needs spheres pressed against the walls";
+  const std::uint64_t rebuilds = s.rebuildCount();
+  s.invalidateNeighbours();
+  s.updateNeighbours();
+  ASSERT_EQ(s.rebuildCount(), rebuilds + 1);
+  const auto after = byId();
+  // Rounding is relative to the contact forces summed, not to their small net.
+  double largest = 0.0;
+  for (std::size_t k = 0; k < s.pairs().size(); ++k) largest = std::max(largest, s.pairs().forceOnFirst(k).norm());
+  ASSERT_GT(largest, 0.0);
+  for (const auto& [id, f] : before) EXPECT_LT((after.at(id) - f).norm(), 1e-13 * largest) << "particle " << id;
+  EXPECT_EQ(coordination(s).wall_contacts, was.wall_contacts);
+  EXPECT_EQ(coordination(s).contacts, was.contacts);
 }
 
 TEST(NeighbourSearch, AForceGapOutsideTheSkinIsRefused) {
