@@ -45,10 +45,6 @@ class CellGrid {
   bool hashed() const { return hashed_; }
   std::size_t bucketCount() const { return bucket_start_.size() - 1; }
   double cellSize() const { return cell_size_; }
-  std::size_t memoryBytes() const {
-    return (bucket_of_particle_.capacity() + bucket_start_.capacity() + sorted_.capacity() + morton_rank_.capacity()) *
-           4;
-  }
 
  private:
   std::array<std::int64_t, 3> cellOf(double px, double py, double pz) const;
