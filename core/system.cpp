@@ -163,12 +163,16 @@ void System::refreshForceList() {
   const std::size_t n = particles_.size();
   const double *x = particles_.pos(0), *y = particles_.pos(1), *z = particles_.pos(2);
   const double *sx = built_at_.search[0].data(), *sy = built_at_.search[1].data(), *sz = built_at_.search[2].data();
+  float *ox = built_at_.refresh_offset[0].data(), *oy = built_at_.refresh_offset[1].data(),
+        *oz = built_at_.refresh_offset[2].data();
+  // One pass: the new offsets from the search, and the largest travel since it.
   const double travel2 = reduceBlocks(
       n, 0.0,
       [&](std::size_t begin, std::size_t end) {
         double m = 0.0;
         for (std::size_t i = begin; i < end; ++i) {
           const double dx = x[i] - sx[i], dy = y[i] - sy[i], dz = z[i] - sz[i];
+          ox[i] = static_cast<float>(dx), oy[i] = static_cast<float>(dy), oz[i] = static_cast<float>(dz);
           m = std::max(m, dx * dx + dy * dy + dz * dz);
         }
         return m;
@@ -178,12 +182,6 @@ void System::refreshForceList() {
   PairList fresh_pairs;
   buildPairList(particles_, candidates_, forceGap(), historySize(law_), {}, pairs_, fresh_pairs);
   pairs_ = std::move(fresh_pairs);
-  for (int c = 0; c < 3; ++c) {
-    const double* xc = particles_.pos(c);
-    const double* sc = built_at_.search[c].data();
-    float* offset = built_at_.refresh_offset[c].data();
-    for (std::size_t i = 0; i < n; ++i) offset[i] = static_cast<float>(xc[i] - sc[i]);
-  }
   max_displacement2_ = 0.0;
   ++refreshes_;
 }

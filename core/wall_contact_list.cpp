@@ -53,14 +53,12 @@ void buildWallContactList(const ParticleStore& particles, std::span<const Wall> 
           for (int h = 0; h < history_size; ++h)
             out.history[static_cast<std::size_t>(h)][to] = previous.history[static_cast<std::size_t>(h)][from];
           // The last force too, so that measurements between steps still see it.
-          if (previous.stiffness.size() == previous.size()) {
-            for (int c = 0; c < 3; ++c) {
-              out.force[c][to] = previous.force[c][from];
-              out.moment[c][to] = previous.moment[c][from];
-            }
-            out.stiffness[to] = previous.stiffness[from];
-            out.normal_force[to] = previous.normal_force[from];
+          for (int c = 0; c < 3; ++c) {
+            out.force[c][to] = previous.force[c][from];
+            out.moment[c][to] = previous.moment[c][from];
           }
+          out.stiffness[to] = previous.stiffness[from];
+          out.normal_force[to] = previous.normal_force[from];
         }
       }
       ++k;
