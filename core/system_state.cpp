@@ -367,6 +367,10 @@ void loadSystemState(System& s, StateReader& in) {
   checkParams(params);
   MotionParams motion;
   transferMotion(io, motion);
+  // The step reads the motion's copies, the measurements the parameters';
+  // the setters keep them equal.
+  if (!(motion.gravity == params.gravity) || !(motion.local_damping == params.local_damping))
+    inconsistent("motion.gravity and motion.local_damping differ from params.gravity and params.local_damping");
   Clock clock;
   transferClock(io, clock);
 
@@ -461,11 +465,15 @@ void loadSystemState(System& s, StateReader& in) {
     for (int c = 0; c < 3; ++c) {
       checkSize("neighbours.search_positions", built_at.search[c].size(), n);
       checkSize("neighbours.refresh_offset", built_at.refresh_offset[c].size(), n);
-      // An offset is under half the skin (a little over, by rounding); a NaN
-      // here or in a search position would hide every displacement.
+      // Each offset component is at most the travel saved with it (and over by
+      // its single-precision rounding, 2^-24); a larger one would hide part of
+      // a displacement from the staleness test, and a NaN all of it.
+      const double offset_bound = clock.travel_before_refresh * (1.0 + 0x1p-22);
       for (const float offset : built_at.refresh_offset[c])
-        if (!(std::abs(offset) <= params.skin))
-          inconsistent("neighbours.refresh_offset holds a value that is not finite or exceeds the skin");
+        if (!(std::abs(offset) <= offset_bound))
+          inconsistent(
+              "neighbours.refresh_offset holds a value that is not finite or exceeds the travel since the cell "
+              "search (neighbours.travel_before_refresh)");
       for (const double x : built_at.search[c])
         if (!std::isfinite(x)) inconsistent("neighbours.search_positions holds a value that is not finite");
     }

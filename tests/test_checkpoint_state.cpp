@@ -659,16 +659,32 @@ TEST(CheckpointState, InconsistentContentIsRefusedBeforeItChangesTheSystem) {
     EXPECT_STATE_ERROR(loadFromString(s, bytes), "neighbour displacement bounds are negative or not finite");
     EXPECT_EQ(s.stepCount(), 0u);
   }
-  // A force-list offset that is not finite, or larger than the skin (the
-  // single-precision offsets are only exact below half of it).
-  for (const float bad : {std::numeric_limits<float>::quiet_NaN(), 1.0f}) {
+  // The step's gravity apart from the parameters' (the measurements read those).
+  {
     std::string bytes = saveToString(buildSmallBox());
+    const double sideways = 1.0;  // m/s^2
+    std::memcpy(bytes.data() + elementsOf(bytes, "motion.gravity"), &sideways, sizeof sideways);
+    resealChecksum(bytes);
+    System s = buildBox(sandLaw());
+    EXPECT_STATE_ERROR(loadFromString(s, bytes),
+                       "motion.gravity and motion.local_damping differ from params.gravity and params.local_damping");
+    EXPECT_EQ(s.stepCount(), 0u);
+  }
+  // A force-list offset that is not finite, or larger than the travel since
+  // the cell search saved with it (here set to zero: no offset may be nonzero).
+  for (const bool zero_travel : {false, true}) {
+    std::string bytes = saveToString(buildSmallBox());
+    const float bad = zero_travel ? 1e-7f : std::numeric_limits<float>::quiet_NaN();
     std::memcpy(bytes.data() + elementsOf(bytes, "neighbours.refresh_offset.y"), &bad, sizeof bad);
+    if (zero_travel) {
+      const double none = 0.0;
+      std::memcpy(bytes.data() + elementsOf(bytes, "neighbours.travel_before_refresh"), &none, sizeof none);
+    }
     resealChecksum(bytes);
     System s = buildBox(sandLaw());
     EXPECT_STATE_ERROR(loadFromString(s, bytes),
                        "checkpoint engine state is inconsistent: neighbours.refresh_offset holds a value that is not "
-                       "finite or exceeds the skin");
+                       "finite or exceeds the travel since the cell search (neighbours.travel_before_refresh)");
     EXPECT_EQ(s.stepCount(), 0u);
   }
 }
