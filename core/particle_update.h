@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 #include <span>
+#include <vector>
 
 #include "contact_law.h"
 #include "integrator.h"
@@ -69,9 +70,10 @@ bool holdsHistory(const WallContactList& wc, std::size_t e) {
 
 // A ring stack is one surface: when the ring a sphere touches changes, the
 // tangential spring goes with it (the law turns it into the new tangent plane)
-// instead of starting again from zero at every ring junction.
+// instead of starting again from zero at every ring junction. gaps[a] is the
+// contact gap of the row's entry a.
 template <int kHistorySize>
-void handStackHistoryOn(std::span<const Wall> walls, WallContactList& wc, std::size_t i, const Eigen::Vector3d& xi,
+void handStackHistoryOn(std::span<const Wall> walls, WallContactList& wc, std::size_t i, std::span<const WallGap> gaps,
                         double ri) {
   const std::span<const std::int32_t> row = wc.row(i);
   const std::size_t first = static_cast<std::size_t>(wc.row_start[i]);
@@ -79,13 +81,11 @@ void handStackHistoryOn(std::span<const Wall> walls, WallContactList& wc, std::s
     const std::size_t from = first + a;
     const Wall& wall = walls[static_cast<std::size_t>(row[a])];
     if (wall.stack < 0 || !holdsHistory<kHistorySize>(wc, from)) continue;
-    const WallGap still = contactGap(walls, row, static_cast<std::size_t>(row[a]), xi, ri);
-    if (still.applies && still.distance < ri) continue;
+    if (gaps[a].applies && gaps[a].distance < ri) continue;
     for (std::size_t b = 0; b < row.size(); ++b) {
       const std::size_t to = first + b;
       if (b == a || walls[static_cast<std::size_t>(row[b])].stack != wall.stack) continue;
-      const WallGap now = contactGap(walls, row, static_cast<std::size_t>(row[b]), xi, ri);
-      if (!now.applies || now.distance >= ri || holdsHistory<kHistorySize>(wc, to)) continue;
+      if (!gaps[b].applies || gaps[b].distance >= ri || holdsHistory<kHistorySize>(wc, to)) continue;
       for (int q = 0; q < kHistorySize; ++q) {
         auto& column = wc.history[static_cast<std::size_t>(q)];
         column[to] = column[from];
@@ -103,11 +103,24 @@ template <class Law>
                                        const Eigen::Vector3d& xi, const Eigen::Vector3d& vi, const Eigen::Vector3d& wi,
                                        double ri, double inv_mi, double dt, Eigen::Vector3d& f, Eigen::Vector3d& t) {
   const std::span<const std::int32_t> row = wc.row(i);
-  if (row.size() > 1) handStackHistoryOn<Law::kHistorySize>(walls, wc, i, xi, ri);
-  for (std::int32_t k = wc.row_start[i]; k < wc.row_start[i + 1]; ++k) {
-    const std::size_t e = static_cast<std::size_t>(k);
-    const Wall& wall = walls[static_cast<std::size_t>(wc.wall[e])];
-    const WallGap gap = contactGap(walls, row, static_cast<std::size_t>(wc.wall[e]), xi, ri);
+  // Each wall's gap once: a ring's contact gap depends on the other rings of
+  // its stack. Most rows hold one wall, whose gap is its own.
+  WallGap single;
+  std::span<WallGap> gaps(&single, 1);
+  if (row.size() == 1) {
+    single = wallGap(walls[static_cast<std::size_t>(row[0])], xi, ri, 0.0);
+  } else {
+    static thread_local std::vector<WallGap> several;
+    several.resize(std::max(several.size(), row.size()));
+    gaps = std::span<WallGap>(several.data(), row.size());
+    contactGaps(walls, row, xi, ri, gaps);
+    handStackHistoryOn<Law::kHistorySize>(walls, wc, i, gaps, ri);
+  }
+  const std::size_t first = static_cast<std::size_t>(wc.row_start[i]);
+  for (std::size_t a = 0; a < row.size(); ++a) {
+    const std::size_t e = first + a;
+    const Wall& wall = walls[static_cast<std::size_t>(row[a])];
+    const WallGap& gap = gaps[a];
     if (!gap.applies || gap.distance >= ri) {
       // A candidate within the skin but not touching: no force, history forgotten.
       for (int q = 0; q < Law::kHistorySize; ++q) wc.history[static_cast<std::size_t>(q)][e] = 0.0;

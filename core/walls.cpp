@@ -134,4 +134,27 @@ WallGap contactGap(std::span<const Wall> walls, std::span<const std::int32_t> ca
   return gap;
 }
 
+void contactGaps(std::span<const Wall> walls, std::span<const std::int32_t> row, const Eigen::Vector3d& centre,
+                 double radius, std::span<WallGap> out) {
+  const std::size_t k = row.size();
+  for (std::size_t a = 0; a < k; ++a) out[a] = wallGap(walls[static_cast<std::size_t>(row[a])], centre, radius, 0.0);
+  // A ring yields to a closer ring of its stack (ties to the lower wall
+  // index), as in contactGap. Clearing a ring's flag at once changes no other
+  // verdict: whatever beat it also beats every ring it beats, and the closest
+  // ring of a stack, which beats them all, is never cleared.
+  for (std::size_t a = 0; a < k; ++a) {
+    const std::size_t w = static_cast<std::size_t>(row[a]);
+    const int stack = walls[w].stack;
+    if (!out[a].applies || stack < 0) continue;
+    for (std::size_t b = 0; b < k; ++b) {
+      const std::size_t o = static_cast<std::size_t>(row[b]);
+      if (o == w || walls[o].stack != stack || !out[b].applies) continue;
+      if (out[b].distance < out[a].distance || (out[b].distance == out[a].distance && o < w)) {
+        out[a].applies = false;
+        break;
+      }
+    }
+  }
+}
+
 }  // namespace dem

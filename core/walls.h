@@ -101,4 +101,10 @@ WallGap wallGap(const Wall& wall, const Eigen::Vector3d& centre, double radius, 
 WallGap contactGap(std::span<const Wall> walls, std::span<const std::int32_t> candidates, std::size_t w,
                    const Eigen::Vector3d& centre, double radius);
 
+// contactGap of every entry of a sphere's wall row at once (out[a] for the
+// wall row[a]), computing each wall's gap once rather than once for every ring
+// of its stack. Same values as contactGap, entry by entry. out holds row.size().
+void contactGaps(std::span<const Wall> walls, std::span<const std::int32_t> row, const Eigen::Vector3d& centre,
+                 double radius, std::span<WallGap> out);
+
 }  // namespace dem

@@ -293,3 +293,42 @@ TEST(Walls, CylinderNormalForceAddsUpAllRoundWhileTheNetForceCancels) {
   EXPECT_NEAR(s.walls()[w].normal_force, 4 * f, 1e-9 * f);
   EXPECT_NEAR(s.walls()[w].force.norm(), 0.0, 1e-9 * f);
 }
+
+// The step takes a sphere's wall gaps all at once (contactGaps); they must be
+// contactGap's, entry by entry, for rings offset by shear, aligned rings (equal
+// distances at a junction: ties), two stacks, a cap and a wall of no stack.
+TEST(Walls, TheGapsOfAWholeRowAreThoseOfEachEntry) {
+  const double R = 2e-3, ring_height = 0.4 * kR;
+  std::vector<Wall> walls;
+  walls.push_back(Wall::plane("cap", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ()));
+  for (int q = 0; q < 10; ++q) {
+    const double shift = q < 5 ? 0.0 : 0.03 * kR * (q - 4);  // the lower five aligned, the upper ones sheared
+    walls.push_back(Wall::cylinder("ring", Eigen::Vector3d(shift, 0, 0), R, q * ring_height, (q + 1) * ring_height)
+                        .inStack(q < 8 ? 0 : 1));
+  }
+  std::vector<std::int32_t> row(walls.size());
+  for (std::size_t w = 0; w < row.size(); ++w) row[w] = static_cast<std::int32_t>(w);
+  std::vector<WallGap> gaps(row.size());
+  int compared = 0, yielded = 0;
+  std::vector<double> heights;
+  for (int q = 0; q <= 80; ++q) heights.push_back((0.5 + 0.05 * q) * kR);
+  // At a junction of two aligned rings both distances are equal: a tie.
+  for (int q = 1; q < 5; ++q) heights.push_back(q * ring_height);
+  for (const double z : heights) {
+    for (double side : {1.0, -1.0}) {
+      const Eigen::Vector3d centre(side * (R - 0.9 * kR), 0.1 * kR, z);
+      contactGaps(walls, row, centre, kR, gaps);
+      for (std::size_t a = 0; a < row.size(); ++a) {
+        const WallGap one = contactGap(walls, row, a, centre, kR);
+        ASSERT_EQ(gaps[a].applies, one.applies) << "wall " << a << " z " << z;
+        ASSERT_EQ(gaps[a].distance, one.distance);
+        ASSERT_EQ(gaps[a].normal, one.normal);
+        ASSERT_EQ(gaps[a].surface_velocity, one.surface_velocity);
+        ++compared;
+        yielded += walls[a].stack >= 0 && !one.applies && wallGap(walls[a], centre, kR, 0.0).applies;
+      }
+    }
+  }
+  EXPECT_GT(compared, 500);
+  EXPECT_GT(yielded, 100);  // the rule was exercised, not only the plain gaps
+}
