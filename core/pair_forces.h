@@ -72,8 +72,9 @@ void pairBlock(const Law law, const PairKernelView<Law::kHistorySize> v, double 
 
 }  // namespace detail
 
+// `loop`, when given, splits the slots between the threads as it learnt from its last runs.
 template <class Law>
-void computePairForces(const Law& law, const ParticleStore& p, PairList& list, double dt) {
+void computePairForces(const Law& law, const ParticleStore& p, PairList& list, double dt, SteadyLoop* loop = nullptr) {
   detail::PairKernelView<Law::kHistorySize> v{};
   v.x = p.pos(0), v.y = p.pos(1), v.z = p.pos(2);
   v.vx = p.vel(0), v.vy = p.vel(1), v.vz = p.vel(2);
@@ -84,8 +85,12 @@ void computePairForces(const Law& law, const ParticleStore& p, PairList& list, d
   v.out = list.result.data();
   // Each block gets its own copy of the law: its parameters are then
   // provably unchanged by the slot writes, and its branches hoist.
-  forEachBlock(list.size(),
-               [&law, &v, dt](std::size_t begin, std::size_t end) { detail::pairBlock(law, v, dt, begin, end); });
+  const auto block = [&law, &v, dt](std::size_t begin, std::size_t end) { detail::pairBlock(law, v, dt, begin, end); };
+  if (loop) {
+    forEachBlock(list.size(), loop->split, block);
+  } else {
+    forEachBlock(list.size(), block);
+  }
 }
 
 }  // namespace dem

@@ -239,9 +239,12 @@ double particleBlock(const Law& law, const MotionParams motion, std::span<const 
 }  // namespace detail
 
 // Returns the largest squared displacement since the last build, m^2.
+// `loop`, when given, splits the particles between the threads as it learnt
+// from its last runs.
 template <class Law>
 double updateParticles(const Law& law, const MotionParams& motion, std::span<const Wall> walls, const PairList& pairs,
-                       WallContactList& wall_contacts, const BuildPositions& built_at, ParticleStore& p) {
+                       WallContactList& wall_contacts, const BuildPositions& built_at, ParticleStore& p,
+                       SteadyLoop* loop = nullptr) {
   detail::ParticleKernelView v{};
   v.x = p.pos(0), v.y = p.pos(1), v.z = p.pos(2);
   v.vx = p.vel(0), v.vy = p.vel(1), v.vz = p.vel(2);
@@ -252,12 +255,12 @@ double updateParticles(const Law& law, const MotionParams& motion, std::span<con
   v.oz = built_at.refresh_offset[2].data();
   v.flags = p.flags();
   v.slots = pairs.slots();
-  return reduceBlocks(
-      p.size(), 0.0,
-      [&](std::size_t begin, std::size_t end) {
-        return detail::particleBlock(law, motion, walls, wall_contacts, v, begin, end);
-      },
-      [](double a, double b) { return std::max(a, b); });
+  const auto block = [&](std::size_t begin, std::size_t end) {
+    return detail::particleBlock(law, motion, walls, wall_contacts, v, begin, end);
+  };
+  const auto larger = [](double a, double b) { return std::max(a, b); };
+  if (loop) return reduceBlocks(p.size(), 0.0, loop->split, loop->partial, block, larger);
+  return reduceBlocks(p.size(), 0.0, block, larger);
 }
 
 }  // namespace dem

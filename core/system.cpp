@@ -213,8 +213,9 @@ void System::step() {
   updateNeighbours();
   std::visit(
       [&](const auto& law) {
-        computePairForces(law, particles_, pairs_, motion_.dt);
-        max_displacement2_ = updateParticles(law, motion_, walls_, pairs_, wall_contacts_, built_at_, particles_);
+        computePairForces(law, particles_, pairs_, motion_.dt, &pair_loop_);
+        max_displacement2_ =
+            updateParticles(law, motion_, walls_, pairs_, wall_contacts_, built_at_, particles_, &particle_loop_);
       },
       law_);
   reduceWallForces();

@@ -156,6 +156,9 @@ class System {
   // largest displacement from the search at that build (m): the candidates
   // hold while that plus the displacement since the refresh stays below half the skin.
   BuildPositions built_at_;
+  // How the step's two passes split their blocks between the threads (not
+  // state: a tuning learnt from the last steps, with no effect on the bits).
+  SteadyLoop pair_loop_, particle_loop_;
   double travel_before_refresh_ = 0.0;
   double auto_dt_safety_ = 0.0;  // > 0: automatic time step
   double time_ = 0.0;

@@ -2,9 +2,11 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <cmath>
 #include <cstring>
 
 #include "measurements.h"
+#include "parallel.h"
 #include "test_support.h"
 
 using namespace dem;
@@ -67,4 +69,66 @@ TEST(Determinism, SameResultsBitForBitOn1And2And4Threads) {
     EXPECT_TRUE(bitwiseEqual(one.wall_forces, other.wall_forces)) << threads << " threads";
     EXPECT_EQ(one.contacts, other.contacts);
   }
+}
+
+// The step's split of blocks between threads follows the threads' speed.
+TEST(BlockSplit, GivesTheFasterThreadMoreBlocks) {
+  BlockSplit split;
+  split.prepare(2);
+  std::size_t first = 0, last = 0;
+  split.range(1, 2, 100, first, last);
+  EXPECT_EQ(first, 50u);  // nothing learnt yet: an even split
+  EXPECT_EQ(last, 100u);
+  // Thread 0 took twice as long for its 50 blocks: its share moves halfway to a third.
+  split.record(0, 2.0);
+  split.record(1, 1.0);
+  split.rebalance(2, 100);
+  split.range(0, 2, 100, first, last);
+  EXPECT_EQ(first, 0u);
+  EXPECT_EQ(last, 42u);  // 0.5 * 0.5 + 0.5 / 3 = 0.417
+  split.range(1, 2, 100, first, last);
+  EXPECT_EQ(first, 42u);
+  EXPECT_EQ(last, 100u);
+  // The same speeds again and again: a third of the blocks.
+  for (int round = 0; round < 20; ++round) {
+    split.range(0, 2, 100, first, last);
+    split.record(0, 2.0 * static_cast<double>(last - first) / 50.0);
+    split.record(1, 1.0 * static_cast<double>(100 - last) / 50.0);
+    split.rebalance(2, 100);
+  }
+  split.range(0, 2, 100, first, last);
+  EXPECT_NEAR(static_cast<double>(last), 100.0 / 3.0, 1.0);
+  // Another thread count or block count: an even split, not a stale one.
+  split.range(1, 3, 100, first, last);
+  EXPECT_EQ(first, 33u);
+  EXPECT_EQ(last, 66u);
+  split.range(0, 2, 60, first, last);
+  EXPECT_EQ(last, 30u);
+}
+
+// However the split moves, every block runs exactly once per loop.
+TEST(BlockSplit, EveryBlockRunsOncePerLoop) {
+  omp_set_num_threads(2);
+  const std::size_t n = 40 * kBlockSize + 7;
+  std::vector<int> runs(blockCount(n), 0);
+  std::vector<double> sink(blockCount(n), 0.0);
+  BlockSplit split;
+  const int loops = 30;
+  for (int loop = 0; loop < loops; ++loop)
+    forEachBlock(n, split, [&](std::size_t begin, std::size_t end) {
+      const std::size_t b = begin / kBlockSize;
+      ++runs[b];
+      // Later blocks cost more, so the split moves off the middle.
+      double x = 0.0;
+      for (std::size_t k = begin; k < end + 40 * b; ++k) x += std::sqrt(static_cast<double>(k));
+      sink[b] += x;
+    });
+  for (std::size_t b = 0; b < runs.size(); ++b) EXPECT_EQ(runs[b], loops) << "block " << b;
+  // Two ranges, end to end (where the cut lies depends on the timings).
+  std::size_t first0 = 0, last0 = 0, first1 = 0, last1 = 0;
+  split.range(0, 2, runs.size(), first0, last0);
+  split.range(1, 2, runs.size(), first1, last1);
+  EXPECT_EQ(first0, 0u);
+  EXPECT_EQ(last0, first1);
+  EXPECT_EQ(last1, runs.size());
 }
