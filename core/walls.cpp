@@ -117,6 +117,14 @@ WallGap wallGap(const Wall& wall, const Eigen::Vector3d& centre, double radius, 
   return gap;
 }
 
+namespace {
+// Whether ring o, at gap `other`, takes the sphere from ring w of the same
+// stack, at gap `gap`: the closer ring wins, a tie goes to the lower index.
+bool takesOver(const WallGap& other, std::size_t o, const WallGap& gap, std::size_t w) {
+  return other.applies && (other.distance < gap.distance || (other.distance == gap.distance && o < w));
+}
+}  // namespace
+
 WallGap contactGap(std::span<const Wall> walls, std::span<const std::int32_t> candidates, std::size_t w,
                    const Eigen::Vector3d& centre, double radius) {
   WallGap gap = wallGap(walls[w], centre, radius, 0.0);
@@ -125,8 +133,7 @@ WallGap contactGap(std::span<const Wall> walls, std::span<const std::int32_t> ca
   for (const std::int32_t candidate : candidates) {
     const std::size_t o = static_cast<std::size_t>(candidate);
     if (o == w || walls[o].stack != stack) continue;
-    const WallGap other = wallGap(walls[o], centre, radius, 0.0);
-    if (other.applies && (other.distance < gap.distance || (other.distance == gap.distance && o < w))) {
+    if (takesOver(wallGap(walls[o], centre, radius, 0.0), o, gap, w)) {
       gap.applies = false;
       return gap;
     }
@@ -148,8 +155,8 @@ void contactGaps(std::span<const Wall> walls, std::span<const std::int32_t> row,
     if (!out[a].applies || stack < 0) continue;
     for (std::size_t b = 0; b < k; ++b) {
       const std::size_t o = static_cast<std::size_t>(row[b]);
-      if (o == w || walls[o].stack != stack || !out[b].applies) continue;
-      if (out[b].distance < out[a].distance || (out[b].distance == out[a].distance && o < w)) {
+      if (o == w || walls[o].stack != stack) continue;
+      if (takesOver(out[b], o, out[a], w)) {
         out[a].applies = false;
         break;
       }
