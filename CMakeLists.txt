@@ -31,8 +31,11 @@ find_package(Eigen3 3.4 REQUIRED NO_MODULE)
 # exception flags. Results stay bitwise the same on 1, 2 or 4 threads (tested);
 # against a build without the flag they may differ in the last bits, as with
 # any change in what vectorises.
+# -Wno-psabi: the 4-double particle records (core/record_math.h) are 32-byte
+# vectors, and g++ warns that passing them would change the ABI on a CPU
+# without AVX. They never cross a library boundary (inline functions only).
 add_library(dem_flags INTERFACE)
-target_compile_options(dem_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -fno-math-errno -fno-trapping-math)
+target_compile_options(dem_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wno-psabi -fno-math-errno -fno-trapping-math)
 # Eigen's own 2-wide SSE packets inside Vector3d block g++ from vectorising the
 # kernels across contacts, which is the vectorisation that pays.
 target_compile_definitions(dem_flags INTERFACE EIGEN_DONT_VECTORIZE)

@@ -52,8 +52,7 @@ void particlePassBenchmark(benchmark::State& state, std::int64_t n, std::int64_t
   MotionParams motion;
   motion.dt = system.timeStep();
   BuildPositions built_at;
-  const double* const x[3] = {p.pos(0), p.pos(1), p.pos(2)};
-  built_at.reset(x, p.size());
+  built_at.reset(p);
   WallContactList no_walls;
   no_walls.row_start.assign(p.size() + 1, 0);
   WallContactList& wall_contacts = with_walls ? system.mutableWallContacts() : no_walls;

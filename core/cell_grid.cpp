@@ -58,7 +58,8 @@ std::uint32_t CellGrid::bucketOf(std::int64_t ix, std::int64_t iy, std::int64_t 
   return static_cast<std::uint32_t>(h & hash_mask_);
 }
 
-void CellGrid::build(const double* x, const double* y, const double* z, std::size_t n, double cell_size) {
+void CellGrid::build(Lane<const double> x, Lane<const double> y, Lane<const double> z, std::size_t n,
+                     double cell_size) {
   if (!(cell_size > 0.0)) throw std::invalid_argument("cell size must be positive");
   cell_size_ = cell_size;
   inv_cell_ = 1.0 / cell_size;
@@ -69,7 +70,7 @@ void CellGrid::build(const double* x, const double* y, const double* z, std::siz
     lo_ = {x[0], y[0], z[0]};
     hi = lo_;
   }
-  const double* coords[3] = {x, y, z};
+  const Lane<const double> coords[3] = {x, y, z};
   for (int c = 0; c < 3; ++c) {
     double lo_c = lo_[c], hi_c = hi[c];
 #pragma omp parallel for reduction(min : lo_c) reduction(max : hi_c)

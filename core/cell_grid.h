@@ -18,6 +18,7 @@
 #include <span>
 
 #include "aligned_vector.h"
+#include "lane.h"
 
 namespace dem {
 
@@ -25,7 +26,7 @@ class CellGrid {
  public:
   // Bins n particles with cells of edge cell_size (>= the largest interaction
   // distance). Afterwards sortedOrder() lists particle indices bucket by bucket.
-  void build(const double* x, const double* y, const double* z, std::size_t n, double cell_size);
+  void build(Lane<const double> x, Lane<const double> y, Lane<const double> z, std::size_t n, double cell_size);
 
   // The particles in bucket order: a permutation new_to_old for ParticleStore::permute.
   std::span<const std::int32_t> sortedOrder() const { return sorted_; }

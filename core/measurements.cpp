@@ -51,7 +51,7 @@ Eigen::Matrix3d averageStress(const System& system, const Region& region) {
   const auto& walls = system.walls();
   const std::size_t n = p.size();
   if (pairs.row_start.size() != n + 1) return Eigen::Matrix3d::Zero();
-  const double* r = p.radius();
+  const auto r = p.radius();
 
   Eigen::Matrix3d sum = reduceBlocks(
       n, Eigen::Matrix3d(Eigen::Matrix3d::Zero()),
@@ -93,7 +93,7 @@ Eigen::Matrix3d averageStress(const System& system, const Region& region) {
 
 double porosity(const System& system, const Region& region) {
   const ParticleStore& p = system.particles();
-  const double* r = p.radius();
+  const auto r = p.radius();
   const double solid = reduceBlocks(
       p.size(), 0.0,
       [&](std::size_t begin, std::size_t end) {

@@ -5,68 +5,152 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <algorithm>
 
 #include "contact_law.h"
 #include "pair_list.h"
 #include "parallel.h"
 #include "particle_store.h"
+#include "record_math.h"
 
 namespace dem {
 
 namespace detail {
 
-// Raw views of what the pair pass reads and writes.
+// Raw views of what the pair pass reads and writes: the particle records
+// (lane.h) and the slots.
 template <int kHistory>
 struct PairKernelView {
-  const double *x, *y, *z, *vx, *vy, *vz, *wx, *wy, *wz, *rad, *inv_m;
+  const double *pos, *vel, *spin;  // (x, y, z, r), (vx, vy, vz, 1/m), (wx, wy, wz, 1/I)
   const std::int32_t *first, *second;
   double* hist[kHistory];
   PairResult* out;
 };
 
+// Pairs per chunk: the chunk's unpacked inputs (12 doubles a pair) stay in L1.
+inline constexpr std::size_t kPairChunk = 64;
+
+// What the law loop needs of each pair of a chunk, one contiguous array per
+// quantity, so that the loop reads them with unit stride and vectorises
+// without gathers: j's position relative to i (m), the radii (m), the surface
+// spin r_i w_i + r_j w_j (m/s), j's velocity relative to i (m/s), and the sum
+// of the inverse scaled masses (1/kg).
+struct PairInputs {
+  alignas(64) double dx[kPairChunk], dy[kPairChunk], dz[kPairChunk], ri[kPairChunk];
+  alignas(64) double sx[kPairChunk], sy[kPairChunk], sz[kPairChunk], rj[kPairChunk];
+  alignas(64) double dvx[kPairChunk], dvy[kPairChunk], dvz[kPairChunk], inv_m_sum[kPairChunk];
+};
+
+// Stores the transpose of the 4x4 matrix whose rows are a, b, c, d: column q
+// of it goes to oq[0..3].
+inline void storeTransposed(Record a, Record b, Record c, Record d, double* o0, double* o1, double* o2, double* o3) {
+  const Record ab_even = __builtin_shuffle(a, b, RecordMask{0, 4, 2, 6});
+  const Record ab_odd = __builtin_shuffle(a, b, RecordMask{1, 5, 3, 7});
+  const Record cd_even = __builtin_shuffle(c, d, RecordMask{0, 4, 2, 6});
+  const Record cd_odd = __builtin_shuffle(c, d, RecordMask{1, 5, 3, 7});
+  storeRecord(o0, __builtin_shuffle(ab_even, cd_even, RecordMask{0, 1, 4, 5}));
+  storeRecord(o1, __builtin_shuffle(ab_odd, cd_odd, RecordMask{0, 1, 4, 5}));
+  storeRecord(o2, __builtin_shuffle(ab_even, cd_even, RecordMask{2, 3, 6, 7}));
+  storeRecord(o3, __builtin_shuffle(ab_odd, cd_odd, RecordMask{2, 3, 6, 7}));
+}
+
+// The first three lanes of a, the fourth of b.
+inline Record withLastOf(Record a, Record b) { return __builtin_shuffle(a, b, RecordMask{0, 1, 2, 7}); }
+
+// One pair's inputs as three records: (dx, dy, dz, r_i), (spin, r_j),
+// (dv, 1/m_i + 1/m_j). Whole-record loads: six per pair instead of twenty.
+inline void pairRecords(const double* pos, const double* vel, const double* spin, std::size_t i, std::size_t j,
+                        Record& d, Record& s, Record& dv) {
+  const Record pi = loadRecord(pos + kRecordWidth * i), pj = loadRecord(pos + kRecordWidth * j);
+  const Record vi = loadRecord(vel + kRecordWidth * i), vj = loadRecord(vel + kRecordWidth * j);
+  const Record wi = loadRecord(spin + kRecordWidth * i), wj = loadRecord(spin + kRecordWidth * j);
+  // The radii read from memory again: one broadcast load each, where taking
+  // them out of the loaded records costs three shuffles.
+  const double ri = pos[kRecordWidth * i + 3], rj = pos[kRecordWidth * j + 3];
+  d = withLastOf(pj - pi, pi);
+  s = withLastOf(ri * wi + rj * wj, pj);
+  dv = withLastOf(vj - vi, vi + vj);
+}
+
+// Fills `in` with the inputs of the n pairs (first[m], second[m]), four
+// pairs at a time; a last group of fewer repeats the chunk's last pair.
+template <int kHistory>
+void unpackPairs(const PairKernelView<kHistory>& v, const std::int32_t* first, const std::int32_t* second,
+                 std::size_t n, PairInputs& in) {
+#ifndef __AVX__
+  // Without AVX a record takes two registers and the transposes cost more
+  // than they save: the same arithmetic, one component at a time.
+  const std::size_t w = kRecordWidth;
+  for (std::size_t m = 0; m < n; ++m) {
+    const double* pi = v.pos + w * static_cast<std::size_t>(first[m]);
+    const double* pj = v.pos + w * static_cast<std::size_t>(second[m]);
+    const double* vi = v.vel + w * static_cast<std::size_t>(first[m]);
+    const double* vj = v.vel + w * static_cast<std::size_t>(second[m]);
+    const double* wi = v.spin + w * static_cast<std::size_t>(first[m]);
+    const double* wj = v.spin + w * static_cast<std::size_t>(second[m]);
+    in.dx[m] = pj[0] - pi[0], in.dy[m] = pj[1] - pi[1], in.dz[m] = pj[2] - pi[2];
+    in.ri[m] = pi[3], in.rj[m] = pj[3];
+    in.sx[m] = pi[3] * wi[0] + pj[3] * wj[0];
+    in.sy[m] = pi[3] * wi[1] + pj[3] * wj[1];
+    in.sz[m] = pi[3] * wi[2] + pj[3] * wj[2];
+    in.dvx[m] = vj[0] - vi[0], in.dvy[m] = vj[1] - vi[1], in.dvz[m] = vj[2] - vi[2];
+    in.inv_m_sum[m] = vi[3] + vj[3];
+  }
+  return;
+#endif
+  for (std::size_t m = 0; m < n; m += 4) {
+    Record d[4], s[4], dv[4];
+    for (std::size_t l = 0; l < 4; ++l) {
+      const std::size_t q = std::min(m + l, n - 1);
+      pairRecords(v.pos, v.vel, v.spin, static_cast<std::size_t>(first[q]), static_cast<std::size_t>(second[q]), d[l],
+                  s[l], dv[l]);
+    }
+    storeTransposed(d[0], d[1], d[2], d[3], in.dx + m, in.dy + m, in.dz + m, in.ri + m);
+    storeTransposed(s[0], s[1], s[2], s[3], in.sx + m, in.sy + m, in.sz + m, in.rj + m);
+    storeTransposed(dv[0], dv[1], dv[2], dv[3], in.dvx + m, in.dvy + m, in.dvz + m, in.inv_m_sum + m);
+  }
+}
+
 template <class Law>
 void pairBlock(const Law law, const PairKernelView<Law::kHistorySize> v, double dt, std::size_t begin,
                std::size_t end) {
-  // Locals, so the compiler sees no aliasing between reads and the slot writes.
-  const double *x = v.x, *y = v.y, *z = v.z, *vx = v.vx, *vy = v.vy, *vz = v.vz;
-  const double *wx = v.wx, *wy = v.wy, *wz = v.wz, *rad = v.rad, *inv_m = v.inv_m;
-  const std::int32_t *first = v.first, *second = v.second;
-  PairResult* out = v.out;
-  // History columns as separate locals (an array of pointers blocks vectorisation).
   static_assert(Law::kHistorySize == 3, "the pair kernel unpacks three history columns");
+  // History columns as separate locals (an array of pointers blocks vectorisation).
   double *h0 = v.hist[0], *h1 = v.hist[1], *h2 = v.hist[2];
-
+  PairResult* out = v.out;
+  PairInputs in;
+  for (std::size_t chunk = begin; chunk < end; chunk += kPairChunk) {
+    const std::size_t n = std::min(kPairChunk, end - chunk);
+    unpackPairs(v, v.first + chunk, v.second + chunk, n, in);
 #pragma GCC ivdep
-  for (std::size_t k = begin; k < end; ++k) {
-    const std::size_t i = static_cast<std::size_t>(first[k]);
-    const std::size_t j = static_cast<std::size_t>(second[k]);
-    const Eigen::Vector3d d(x[j] - x[i], y[j] - y[i], z[j] - z[i]);
-    const double dist = d.norm();
-    // Coincident centres have no normal: the force along it is then zero.
-    const Eigen::Vector3d n = d * (dist > 0.0 ? 1.0 / dist : 0.0);
-    const Eigen::Vector3d wi(wx[i], wy[i], wz[i]);
-    const Eigen::Vector3d wj(wx[j], wy[j], wz[j]);
-    const Eigen::Vector3d spin = rad[i] * wi + rad[j] * wj;
-    ContactPoint c;
-    c.normal = n;
-    c.overlap = rad[i] + rad[j] - dist;
-    c.rel_velocity = Eigen::Vector3d(vx[j] - vx[i], vy[j] - vy[i], vz[j] - vz[i]) - spin.cross(n);
-    c.radius_i = rad[i];
-    c.radius_j = rad[j];
-    c.effective_mass = 1.0 / (inv_m[i] + inv_m[j]);
+    for (std::size_t m = 0; m < n; ++m) {
+      const std::size_t k = chunk + m;
+      const Eigen::Vector3d d(in.dx[m], in.dy[m], in.dz[m]);
+      const double dist = d.norm();
+      // Coincident centres have no normal: the force along it is then zero.
+      const Eigen::Vector3d nrm = d * (dist > 0.0 ? 1.0 / dist : 0.0);
+      const Eigen::Vector3d spin(in.sx[m], in.sy[m], in.sz[m]);
+      ContactPoint c;
+      c.normal = nrm;
+      c.overlap = in.ri[m] + in.rj[m] - dist;
+      c.rel_velocity = Eigen::Vector3d(in.dvx[m], in.dvy[m], in.dvz[m]) - spin.cross(nrm);
+      c.radius_i = in.ri[m];
+      c.radius_j = in.rj[m];
+      c.effective_mass = 1.0 / in.inv_m_sum[m];
 
-    typename Law::History h(h0[k], h1[k], h2[k]);
-    const Eigen::Vector3d f = law.pairForce(c, dt, h);
-    h0[k] = h[0];
-    h1[k] = h[1];
-    h2[k] = h[2];
-    const Eigen::Vector3d a = n.cross(f);
-    out[k].force[0] = f.x();
-    out[k].force[1] = f.y();
-    out[k].force[2] = f.z();
-    out[k].arm[0] = a.x();
-    out[k].arm[1] = a.y();
-    out[k].arm[2] = a.z();
+      typename Law::History h(h0[k], h1[k], h2[k]);
+      const Eigen::Vector3d f = law.pairForce(c, dt, h);
+      h0[k] = h[0];
+      h1[k] = h[1];
+      h2[k] = h[2];
+      const Eigen::Vector3d a = nrm.cross(f);
+      out[k].force[0] = f.x();
+      out[k].force[1] = f.y();
+      out[k].force[2] = f.z();
+      out[k].arm[0] = a.x();
+      out[k].arm[1] = a.y();
+      out[k].arm[2] = a.z();
+    }
   }
 }
 
@@ -76,10 +160,7 @@ void pairBlock(const Law law, const PairKernelView<Law::kHistorySize> v, double 
 template <class Law>
 void computePairForces(const Law& law, const ParticleStore& p, PairList& list, double dt, SteadyLoop* loop = nullptr) {
   detail::PairKernelView<Law::kHistorySize> v{};
-  v.x = p.pos(0), v.y = p.pos(1), v.z = p.pos(2);
-  v.vx = p.vel(0), v.vy = p.vel(1), v.vz = p.vel(2);
-  v.wx = p.angVel(0), v.wy = p.angVel(1), v.wz = p.angVel(2);
-  v.rad = p.radius(), v.inv_m = p.invMass();
+  v.pos = p.positionRecords(), v.vel = p.velocityRecords(), v.spin = p.spinRecords();
   v.first = list.first.data(), v.second = list.second.data();
   for (int q = 0; q < Law::kHistorySize; ++q) v.hist[q] = list.history[static_cast<std::size_t>(q)].data();
   v.out = list.result.data();

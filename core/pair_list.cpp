@@ -10,10 +10,10 @@ namespace {
 // Visits every j > i within interaction reach of particle i, in no particular order.
 template <class Visit>
 void forEachCloseNeighbour(const ParticleStore& p, const CellGrid& grid, double skin, std::size_t i, Visit&& visit) {
-  const double* x = p.pos(0);
-  const double* y = p.pos(1);
-  const double* z = p.pos(2);
-  const double* r = p.radius();
+  const auto x = p.pos(0);
+  const auto y = p.pos(1);
+  const auto z = p.pos(2);
+  const auto r = p.radius();
   std::array<std::uint32_t, 27> buckets;
   const int nb = grid.neighbourBuckets(x[i], y[i], z[i], buckets);
   for (int b = 0; b < nb; ++b) {
@@ -68,7 +68,7 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
                    std::span<const std::int32_t> new_to_old, const PairList& previous, PairList& out) {
   const std::size_t n = particles.size();
   const std::ptrdiff_t nn = static_cast<std::ptrdiff_t>(n);
-  const double *x = particles.pos(0), *y = particles.pos(1), *z = particles.pos(2), *r = particles.radius();
+  const auto x = particles.pos(0), y = particles.pos(1), z = particles.pos(2), r = particles.radius();
   auto close = [&](std::size_t i, std::size_t k) {
     const std::size_t j = static_cast<std::size_t>(candidates.second[k]);
     const double dx = x[j] - x[i], dy = y[j] - y[i], dz = z[j] - z[i];

@@ -45,24 +45,6 @@ inline constexpr std::array<FieldSpec, 9> kParticleFields{{
     {ParticleField::Id, "id", FieldType::Int64, 1, "-"},
 }};
 
-// Real-valued fields are stored one column per component, in schema order.
-constexpr std::array<int, kParticleFields.size()> firstRealColumns() {
-  std::array<int, kParticleFields.size()> first{};
-  int next = 0;
-  for (std::size_t k = 0; k < kParticleFields.size(); ++k) {
-    first[k] = next;
-    if (kParticleFields[k].type == FieldType::Float64) next += kParticleFields[k].components;
-  }
-  return first;
-}
-inline constexpr auto kFirstRealColumn = firstRealColumns();
-inline constexpr int kRealColumnCount = [] {
-  int n = 0;
-  for (const auto& s : kParticleFields)
-    if (s.type == FieldType::Float64) n += s.components;
-  return n;
-}();
-
 constexpr const FieldSpec& fieldSpec(ParticleField f) { return kParticleFields[static_cast<int>(f)]; }
 
 // Bits of the Flags field.

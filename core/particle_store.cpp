@@ -1,11 +1,57 @@
 #include "particle_store.h"
 
 #include <stdexcept>
+#include <string>
 
 namespace dem {
 
+ParticleStore::Place ParticleStore::place(ParticleField f, int component) {
+  const std::size_t c = static_cast<std::size_t>(component);
+  switch (f) {
+    case ParticleField::Position:
+      return {&position_, c, kRecordWidth};
+    case ParticleField::Velocity:
+      return {&velocity_, c, kRecordWidth};
+    case ParticleField::AngularVelocity:
+      return {&spin_, c, kRecordWidth};
+    case ParticleField::Radius:
+      return {&position_, 3, kRecordWidth};
+    case ParticleField::InvMass:
+      return {&velocity_, 3, kRecordWidth};
+    case ParticleField::InvInertia:
+      return {&spin_, 3, kRecordWidth};
+    case ParticleField::Mass:
+      return {&mass_, 0, 1};
+    default:
+      break;
+  }
+  throw std::logic_error("particle field '" + std::string(fieldSpec(f).name) + "' is not real-valued");
+}
+
+std::vector<double> ParticleStore::copyColumn(ParticleField f, int component) const {
+  const Place at = const_cast<ParticleStore*>(this)->place(f, component);
+  std::vector<double> out(size());
+  for (std::size_t i = 0; i < out.size(); ++i) out[i] = (*at.array)[at.offset + at.stride * i];
+  return out;
+}
+
+void ParticleStore::assignColumn(ParticleField f, int component, std::span<const double> values) {
+  if (values.size() != size())
+    throw std::invalid_argument("particle column '" + std::string(fieldSpec(f).name) + "' has " +
+                                std::to_string(values.size()) + " values for " + std::to_string(size()) + " particles");
+  const Place at = place(f, component);
+  for (std::size_t i = 0; i < values.size(); ++i) (*at.array)[at.offset + at.stride * i] = values[i];
+}
+
+const AlignedVector<double>& ParticleStore::rawArray(std::size_t k) const {
+  const AlignedVector<double>* arrays[kArrayCount] = {&position_, &velocity_, &spin_, &mass_};
+  if (k >= kArrayCount) throw std::out_of_range("particle array " + std::to_string(k) + " does not exist");
+  return *arrays[k];
+}
+
 void ParticleStore::resize(std::size_t n) {
-  for (auto& c : real_) c.resize(n, 0.0);
+  for (auto* records : {&position_, &velocity_, &spin_}) records->resize(kRecordWidth * n, 0.0);
+  mass_.resize(n, 0.0);
   flags_.resize(n, 0);
   ids_.resize(n, 0);
 }
@@ -36,20 +82,17 @@ void ParticleStore::setAngularVelocity(std::size_t i, const Eigen::Vector3d& w) 
 void ParticleStore::setRadius(std::size_t i, double r, double density, double mass_scale) {
   const double m = sphereMass(r, density);
   const double inertia = sphereInertia(m, r);
-  column(ParticleField::Radius)[i] = r;
-  column(ParticleField::Mass)[i] = m;
-  column(ParticleField::InvMass)[i] = 1.0 / (m * mass_scale);
-  column(ParticleField::InvInertia)[i] = 1.0 / (inertia * mass_scale);
+  position_[kRecordWidth * i + 3] = r;
+  mass_[i] = m;
+  velocity_[kRecordWidth * i + 3] = 1.0 / (m * mass_scale);
+  spin_[kRecordWidth * i + 3] = 1.0 / (inertia * mass_scale);
 }
 
 void ParticleStore::applyMassScale(double mass_scale) {
   const std::size_t n = size();
-  const double* m = mass();
-  double* inv_m = column(ParticleField::InvMass);
-  double* inv_i = column(ParticleField::InvInertia);
   for (std::size_t i = 0; i < n; ++i) {
-    inv_m[i] = 1.0 / (m[i] * mass_scale);
-    inv_i[i] = 1.0 / (momentOfInertia(i) * mass_scale);
+    velocity_[kRecordWidth * i + 3] = 1.0 / (mass_[i] * mass_scale);
+    spin_[kRecordWidth * i + 3] = 1.0 / (momentOfInertia(i) * mass_scale);
   }
 }
 
@@ -61,25 +104,30 @@ void shrinkIfSlack(Vec& column) {
 }  // namespace
 
 void ParticleStore::releaseSlack() {
-  for (auto& c : real_) shrinkIfSlack(c);
+  for (auto* a : {&position_, &velocity_, &spin_, &mass_}) shrinkIfSlack(*a);
   shrinkIfSlack(flags_);
   shrinkIfSlack(ids_);
 }
 
 namespace {
+// Element k of the result is element new_to_old[k] of `column`, an element
+// being `width` consecutive values.
 template <class Vec>
-void gatherInto(Vec& column, std::span<const std::int32_t> new_to_old, Vec& scratch) {
+void gatherInto(Vec& column, std::span<const std::int32_t> new_to_old, Vec& scratch, std::size_t width = 1) {
   const std::size_t n = new_to_old.size();
-  scratch.resize(n);
+  scratch.resize(width * n);
 #pragma omp parallel for schedule(static)
-  for (std::size_t k = 0; k < n; ++k) scratch[k] = column[static_cast<std::size_t>(new_to_old[k])];
+  for (std::size_t k = 0; k < n; ++k)
+    for (std::size_t c = 0; c < width; ++c)
+      scratch[width * k + c] = column[width * static_cast<std::size_t>(new_to_old[k]) + c];
   column.swap(scratch);
 }
 }  // namespace
 
 void ParticleStore::permute(std::span<const std::int32_t> new_to_old) {
   AlignedVector<double> scratch;
-  for (auto& c : real_) gatherInto(c, new_to_old, scratch);
+  for (auto* records : {&position_, &velocity_, &spin_}) gatherInto(*records, new_to_old, scratch, kRecordWidth);
+  gatherInto(mass_, new_to_old, scratch);
   AlignedVector<std::uint32_t> flag_scratch;
   gatherInto(flags_, new_to_old, flag_scratch);
   AlignedVector<std::int64_t> id_scratch;

@@ -1,5 +1,9 @@
-// Structure-of-arrays particle storage: one 64-byte aligned array per field
-// component, laid out as declared in particle_fields.h.
+// Structure-of-arrays particle storage. The fields the pair kernel reads
+// together are packed into three arrays of 4-double records (lane.h): position
+// and radius, velocity and inverse scaled mass, angular velocity and inverse
+// scaled inertia. The physical mass is a plain column. Every array is 64-byte
+// aligned. The schema (particle_fields.h) and the checkpoints see columns, one
+// per field component, whatever the layout.
 #pragma once
 
 #include <Eigen/Core>
@@ -8,6 +12,7 @@
 #include <vector>
 
 #include "aligned_vector.h"
+#include "lane.h"
 #include "particle_fields.h"
 
 namespace dem {
@@ -50,22 +55,31 @@ class ParticleStore {
   // Rewrites the inverse mass and inertia for a density (mass) scaling factor.
   void applyMassScale(double mass_scale);
 
-  double* column(ParticleField f, int component = 0) { return real_[firstColumn(f) + component].data(); }
-  const double* column(ParticleField f, int component = 0) const { return real_[firstColumn(f) + component].data(); }
+  // Component `component` of a real-valued field, i.e. one column of the schema.
+  std::vector<double> copyColumn(ParticleField f, int component = 0) const;
+  void assignColumn(ParticleField f, int component, std::span<const double> values);
 
-  double* pos(int c) { return column(ParticleField::Position, c); }
-  double* vel(int c) { return column(ParticleField::Velocity, c); }
-  double* angVel(int c) { return column(ParticleField::AngularVelocity, c); }
-  double* radius() { return column(ParticleField::Radius); }
-  const double* pos(int c) const { return column(ParticleField::Position, c); }
-  const double* vel(int c) const { return column(ParticleField::Velocity, c); }
-  const double* angVel(int c) const { return column(ParticleField::AngularVelocity, c); }
-  const double* radius() const { return column(ParticleField::Radius); }
-  const double* mass() const { return column(ParticleField::Mass); }
-  const double* invMass() const { return column(ParticleField::InvMass); }
+  Lane<double> pos(int c) { return Lane<double>(&position_[static_cast<std::size_t>(c)]); }
+  Lane<double> vel(int c) { return Lane<double>(&velocity_[static_cast<std::size_t>(c)]); }
+  Lane<double> angVel(int c) { return Lane<double>(&spin_[static_cast<std::size_t>(c)]); }
+  Lane<const double> pos(int c) const { return Lane<const double>(&position_[static_cast<std::size_t>(c)]); }
+  Lane<const double> vel(int c) const { return Lane<const double>(&velocity_[static_cast<std::size_t>(c)]); }
+  Lane<const double> angVel(int c) const { return Lane<const double>(&spin_[static_cast<std::size_t>(c)]); }
+  Lane<const double> radius() const { return Lane<const double>(&position_[3]); }
+  Lane<const double> invMass() const { return Lane<const double>(&velocity_[3]); }
+  Lane<const double> invInertia() const { return Lane<const double>(&spin_[3]); }
+  const double* mass() const { return mass_.data(); }
   // Physical moment of inertia of sphere i, kg m^2 (derived, not stored).
   double momentOfInertia(std::size_t i) const { return sphereInertia(mass()[i], radius()[i]); }
-  const double* invInertia() const { return column(ParticleField::InvInertia); }
+
+  // The records themselves, kRecordWidth doubles a particle: (x, y, z, r) in
+  // m, (vx, vy, vz, 1/m) in m/s and 1/kg, (wx, wy, wz, 1/I) in rad/s and 1/(kg m^2).
+  double* positionRecords() { return position_.data(); }
+  double* velocityRecords() { return velocity_.data(); }
+  double* spinRecords() { return spin_.data(); }
+  const double* positionRecords() const { return position_.data(); }
+  const double* velocityRecords() const { return velocity_.data(); }
+  const double* spinRecords() const { return spin_.data(); }
 
   std::uint32_t* flags() { return flags_.data(); }
   const std::uint32_t* flags() const { return flags_.data(); }
@@ -80,21 +94,31 @@ class ParticleStore {
   // Changes a radius and the mass and inertia that follow from it.
   void setRadius(std::size_t i, double radius, double density, double mass_scale);
 
-  // Raw access for checkpoints: the columns of a field in schema order.
-  std::vector<double>::size_type columnCount() const { return real_.size(); }
-  AlignedVector<double>& rawColumn(std::size_t k) { return real_[k]; }
+  // Raw access for checkpoints and byte-wise comparisons: the four real
+  // arrays (the three record arrays, then mass), flags and ids.
+  static constexpr std::size_t kArrayCount = 4;
+  const AlignedVector<double>& rawArray(std::size_t k) const;
   AlignedVector<std::uint32_t>& rawFlags() { return flags_; }
   AlignedVector<std::int64_t>& rawIds() { return ids_; }
+  const AlignedVector<std::uint32_t>& rawFlags() const { return flags_; }
+  const AlignedVector<std::int64_t>& rawIds() const { return ids_; }
   // The id the next added particle receives: a checkpoint keeps it, since ids
   // of deleted particles are never issued again.
   std::int64_t nextId() const { return next_id_; }
   void setNextId(std::int64_t next) { next_id_ = next; }
   void resize(std::size_t n);
 
-  static constexpr int firstColumn(ParticleField f) { return kFirstRealColumn[static_cast<int>(f)]; }
-
  private:
-  std::vector<AlignedVector<double>> real_ = std::vector<AlignedVector<double>>(kRealColumnCount);
+  // Where component c of field f lives: its array, and the offset and
+  // stride of element i in it (offset + stride i).
+  struct Place {
+    AlignedVector<double>* array;
+    std::size_t offset, stride;
+  };
+  Place place(ParticleField f, int component);
+
+  AlignedVector<double> position_, velocity_, spin_;  // kRecordWidth doubles a particle
+  AlignedVector<double> mass_;
   AlignedVector<std::uint32_t> flags_;
   AlignedVector<std::int64_t> ids_;
   std::int64_t next_id_ = 0;

@@ -13,6 +13,7 @@
 #include "pair_list.h"
 #include "parallel.h"
 #include "particle_store.h"
+#include "record_math.h"
 #include "wall_contact_list.h"
 #include "walls.h"
 
@@ -30,9 +31,12 @@ struct BuildPositions {
   static constexpr double kOffsetRounding = 0x1p-24;
 
   // Both at the present positions (a cell search).
-  void reset(const double* const x[3], std::size_t n) {
+  void reset(const ParticleStore& p) {
+    const std::size_t n = p.size();
     for (int c = 0; c < 3; ++c) {
-      search[c].assign(x[c], x[c] + n);
+      const Lane<const double> x = p.pos(c);
+      search[c].resize(n);
+      for (std::size_t i = 0; i < n; ++i) search[c][i] = x[i];
       refresh_offset[c].assign(n, 0.0f);
     }
   }
@@ -42,8 +46,8 @@ namespace detail {
 
 // Raw views of what the particle pass reads and writes.
 struct ParticleKernelView {
-  double *x, *y, *z, *vx, *vy, *vz, *wx, *wy, *wz;
-  const double *rad, *mass, *inv_m, *inv_i, *sx, *sy, *sz;
+  double *pos, *vel, *spin;  // records (lane.h): (x, y, z, r), (vx, vy, vz, 1/m), (wx, wy, wz, 1/I)
+  const double *mass, *sx, *sy, *sz;
   const float *ox, *oy, *oz;
   const std::uint32_t* flags;
   SlotView slots;
@@ -56,9 +60,11 @@ inline constexpr std::size_t kChunkSize = 128;
 // The force (N) and torque (N m) of one chunk of particles, from the gather
 // to the integration, instead of six columns written and read back through
 // memory at every step.
+// Records as the particle's own (lane.h), the fourth lane zero, so that
+// the integration works on whole records.
 struct BlockForces {
-  double fx[kChunkSize], fy[kChunkSize], fz[kChunkSize];
-  double tx[kChunkSize], ty[kChunkSize], tz[kChunkSize];
+  alignas(64) double force[kRecordWidth * kChunkSize];
+  alignas(64) double torque[kRecordWidth * kChunkSize];
 };
 
 template <int kHistorySize>
@@ -158,67 +164,83 @@ template <class Law>
 template <class Law>
 void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wall> walls, WallContactList& wc,
                   const ParticleKernelView& v, std::size_t begin, std::size_t end, BlockForces& out) {
-  const double *x = v.x, *y = v.y, *z = v.z, *vx = v.vx, *vy = v.vy, *vz = v.vz, *wx = v.wx, *wy = v.wy, *wz = v.wz;
-  const double *rad = v.rad, *mass = v.mass, *inv_m = v.inv_m;
+  const double* mass = v.mass;
   const std::int32_t* wall_row = wc.row_start.data();
   const double gx = motion.gravity.x(), gy = motion.gravity.y(), gz = motion.gravity.z();
 
   for (std::size_t i = begin; i < end; ++i) {
     double fs[3] = {mass[i] * gx, mass[i] * gy, mass[i] * gz}, as[3] = {0.0, 0.0, 0.0};
     v.slots.accumulate(i, fs, as);
+    const double* p = v.pos + kRecordWidth * i;  // x, y, z, r
     Eigen::Vector3d f(fs[0], fs[1], fs[2]);
-    Eigen::Vector3d t = rad[i] * Eigen::Vector3d(as[0], as[1], as[2]);
-    if (wall_row[i] != wall_row[i + 1])
-      addWallContacts(law, walls, wc, i, {x[i], y[i], z[i]}, {vx[i], vy[i], vz[i]}, {wx[i], wy[i], wz[i]}, rad[i],
-                      inv_m[i], motion.dt, f, t);
+    Eigen::Vector3d t = p[3] * Eigen::Vector3d(as[0], as[1], as[2]);
+    if (wall_row[i] != wall_row[i + 1]) {
+      const double* u = v.vel + kRecordWidth * i;   // vx, vy, vz, 1/m
+      const double* w = v.spin + kRecordWidth * i;  // wx, wy, wz, 1/I
+      addWallContacts(law, walls, wc, i, {p[0], p[1], p[2]}, {u[0], u[1], u[2]}, {w[0], w[1], w[2]}, p[3], u[3],
+                      motion.dt, f, t);
+    }
     const std::size_t m = i - begin;
-    out.fx[m] = f.x(), out.fy[m] = f.y(), out.fz[m] = f.z();
-    out.tx[m] = t.x(), out.ty[m] = t.y(), out.tz[m] = t.z();
+    storeRecord(out.force + kRecordWidth * m, Record{f.x(), f.y(), f.z(), 0.0});
+    storeRecord(out.torque + kRecordWidth * m, Record{t.x(), t.y(), t.z(), 0.0});
   }
+}
+
+// The record of a velocity after one step of PFC local damping
+// (locallyDamped) under the force record f, times step_over_mass, for a
+// particle that moves; zero for one that does not. The fourth lane (the
+// inverse mass or inertia) is kept.
+inline Record stepVelocity(Record u, Record f, double step_over_mass, double alpha, bool moves) {
+  const Record damped = f - alpha * absolute(f) * signOf(u);
+  const Record zero = {0.0, 0.0, 0.0, 0.0};
+  return select(maskIf(moves), u + damped * step_over_mass, select(kVectorLanes, zero, u));
 }
 
 // Advances the particles of [begin, end), one chunk (at most kChunkSize), by
 // one step from their gathered force and torque; returns their largest
 // squared displacement since the force list was built (BuildPositions).
-// Branch-free (flags become selects), so the loop vectorises.
+// Branch-free (flags become selects), a whole record at a time.
 inline double advanceParticles(const MotionParams& motion, const ParticleKernelView& v, const BlockForces& f,
                                std::size_t begin, std::size_t end) {
-  double *x = v.x, *y = v.y, *z = v.z, *vx = v.vx, *vy = v.vy, *vz = v.vz, *wx = v.wx, *wy = v.wy, *wz = v.wz;
-  const double *fx = f.fx, *fy = f.fy, *fz = f.fz, *tx = f.tx, *ty = f.ty, *tz = f.tz;
-  const double *inv_m = v.inv_m, *inv_i = v.inv_i, *sx = v.sx, *sy = v.sy, *sz = v.sz;
+  const double *sx = v.sx, *sy = v.sy, *sz = v.sz;
   const float *ox = v.ox, *oy = v.oy, *oz = v.oz;
   const std::uint32_t* flags = v.flags;
   const double dt = motion.dt, alpha = motion.local_damping;
 
-  // The squared displacements go to a buffer and their maximum is taken after
-  // the loop: a max reduction of doubles would keep the loop from vectorising.
-  double d2[kChunkSize];
-  const std::size_t n = end - begin;
-#pragma GCC ivdep
-  for (std::size_t m = 0; m < n; ++m) {
-    const std::size_t i = begin + m;
+  double max_d2 = 0.0;
+  for (std::size_t i = begin; i < end; ++i) {
+    const std::size_t m = i - begin;
+    double* x = v.pos + kRecordWidth * i;
+    double* u = v.vel + kRecordWidth * i;
+    double* w = v.spin + kRecordWidth * i;
     const std::uint32_t fl = flags[i];
     // A fixed particle keeps zero velocity (whatever its force) and so stays
     // where it is. Locked rotation is a select too: half the particles of a
     // study may be locked, in random order.
     const bool moves = !(fl & flag::kFixed);
     const bool spins = !(fl & (flag::kFixed | flag::kRotationLocked));
-    const double im = inv_m[i] * dt;
-    vx[i] = moves ? vx[i] + locallyDamped(fx[m], vx[i], alpha) * im : 0.0;
-    vy[i] = moves ? vy[i] + locallyDamped(fy[m], vy[i], alpha) * im : 0.0;
-    vz[i] = moves ? vz[i] + locallyDamped(fz[m], vz[i], alpha) * im : 0.0;
-    x[i] += vx[i] * dt;
-    y[i] += vy[i] * dt;
-    z[i] += vz[i] * dt;
-    const double ii = inv_i[i] * dt;
-    wx[i] = spins ? wx[i] + locallyDamped(tx[m], wx[i], alpha) * ii : 0.0;
-    wy[i] = spins ? wy[i] + locallyDamped(ty[m], wy[i], alpha) * ii : 0.0;
-    wz[i] = spins ? wz[i] + locallyDamped(tz[m], wz[i], alpha) * ii : 0.0;
-    const double dx = (x[i] - sx[i]) - ox[i], dy = (y[i] - sy[i]) - oy[i], dz = (z[i] - sz[i]) - oz[i];
-    d2[m] = dx * dx + dy * dy + dz * dz;
+#ifdef __AVX__
+    const Record velocity =
+        stepVelocity(loadRecord(u), loadRecord(f.force + kRecordWidth * m), u[3] * dt, alpha, moves);
+    const Record spin = stepVelocity(loadRecord(w), loadRecord(f.torque + kRecordWidth * m), w[3] * dt, alpha, spins);
+    const Record old_position = loadRecord(x);
+    storeRecord(u, velocity);
+    storeRecord(w, spin);
+    storeRecord(x, select(kVectorLanes, old_position + velocity * dt, old_position));  // the radius stays
+#else
+    // Without AVX a record takes two registers: the same arithmetic, one
+    // component at a time.
+    const double im = u[3] * dt, ii = w[3] * dt;
+    const double *fr = f.force + kRecordWidth * m, *tr = f.torque + kRecordWidth * m;
+    for (int c = 0; c < 3; ++c) {
+      u[c] = moves ? u[c] + locallyDamped(fr[c], u[c], alpha) * im : 0.0;
+      x[c] += u[c] * dt;
+      w[c] = spins ? w[c] + locallyDamped(tr[c], w[c], alpha) * ii : 0.0;
+    }
+#endif
+    const double dx = (x[0] - sx[i]) - ox[i], dy = (x[1] - sy[i]) - oy[i], dz = (x[2] - sz[i]) - oz[i];
+    max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
   }
-  double max_d2 = 0.0;
-  for (std::size_t m = 0; m < n; ++m) max_d2 = std::max(max_d2, d2[m]);
   return max_d2;
 }
 
@@ -246,10 +268,8 @@ double updateParticles(const Law& law, const MotionParams& motion, std::span<con
                        WallContactList& wall_contacts, const BuildPositions& built_at, ParticleStore& p,
                        SteadyLoop* loop = nullptr) {
   detail::ParticleKernelView v{};
-  v.x = p.pos(0), v.y = p.pos(1), v.z = p.pos(2);
-  v.vx = p.vel(0), v.vy = p.vel(1), v.vz = p.vel(2);
-  v.wx = p.angVel(0), v.wy = p.angVel(1), v.wz = p.angVel(2);
-  v.rad = p.radius(), v.mass = p.mass(), v.inv_m = p.invMass(), v.inv_i = p.invInertia();
+  v.pos = p.positionRecords(), v.vel = p.velocityRecords(), v.spin = p.spinRecords();
+  v.mass = p.mass();
   v.sx = built_at.search[0].data(), v.sy = built_at.search[1].data(), v.sz = built_at.search[2].data();
   v.ox = built_at.refresh_offset[0].data(), v.oy = built_at.refresh_offset[1].data();
   v.oz = built_at.refresh_offset[2].data();

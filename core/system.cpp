@@ -88,7 +88,7 @@ void System::revalidateTimeStep() {
 
 double System::maxRadius() const {
   double r_max = 0.0;
-  const double* r = particles_.radius();
+  const auto r = particles_.radius();
   for (std::size_t i = 0; i < particles_.size(); ++i) r_max = std::max(r_max, r[i]);
   return r_max;
 }
@@ -146,8 +146,7 @@ void System::rebuild() {
   buildWallContactList(particles_, walls_, params_.skin, h, new_to_old, wall_contacts_, fresh_walls);
   wall_contacts_ = std::move(fresh_walls);
 
-  const double* const x[3] = {particles_.pos(0), particles_.pos(1), particles_.pos(2)};
-  built_at_.reset(x, n);
+  built_at_.reset(particles_);
   AlignedVector<std::int32_t>().swap(index_at_build_);  // every particle where it was built
   for (Wall& w : walls_) w.travel_since_build = 0.0;
   max_displacement2_ = 0.0;
@@ -161,7 +160,7 @@ void System::rebuild() {
 // and the positions it was built at change.
 void System::refreshForceList() {
   const std::size_t n = particles_.size();
-  const double *x = particles_.pos(0), *y = particles_.pos(1), *z = particles_.pos(2);
+  const auto x = particles_.pos(0), y = particles_.pos(1), z = particles_.pos(2);
   const double *sx = built_at_.search[0].data(), *sy = built_at_.search[1].data(), *sz = built_at_.search[2].data();
   float *ox = built_at_.refresh_offset[0].data(), *oy = built_at_.refresh_offset[1].data(),
         *oz = built_at_.refresh_offset[2].data();
@@ -249,12 +248,12 @@ double System::criticalTimeStep() const {
   if (n == 0) return std::numeric_limits<double>::infinity();
   if (!neighboursCurrent())
     throw std::logic_error("critical time step: neighbour lists are stale; call updateNeighbours() first");
-  const double* r = particles_.radius();
-  const double* inv_m = particles_.invMass();
-  const double* inv_i = particles_.invInertia();
-  const double* x = particles_.pos(0);
-  const double* y = particles_.pos(1);
-  const double* z = particles_.pos(2);
+  const auto r = particles_.radius();
+  const auto inv_m = particles_.invMass();
+  const auto inv_i = particles_.invInertia();
+  const auto x = particles_.pos(0);
+  const auto y = particles_.pos(1);
+  const auto z = particles_.pos(2);
   return std::visit(
       [&](const auto& law) {
         auto touching = [&](std::size_t a, std::size_t b) {
@@ -309,9 +308,9 @@ std::size_t bytesOf(const V& v) {
 }  // namespace
 
 std::vector<MemoryPart> System::memoryBreakdown() const {
-  ParticleStore& store = const_cast<ParticleStore&>(particles_);
+  const ParticleStore& store = particles_;
   std::size_t particle_columns = bytesOf(store.rawFlags()) + bytesOf(store.rawIds());
-  for (std::size_t c = 0; c < store.columnCount(); ++c) particle_columns += bytesOf(store.rawColumn(c));
+  for (std::size_t k = 0; k < ParticleStore::kArrayCount; ++k) particle_columns += bytesOf(store.rawArray(k));
   std::size_t history = 0, wall_contacts = 0, positions_at_builds = 0;
   for (const auto& h : pairs_.history) history += bytesOf(h);
   wall_contacts += bytesOf(wall_contacts_.row_start) + bytesOf(wall_contacts_.wall) +

@@ -29,7 +29,7 @@ static_assert(sizeof(PairList) == 168, "PairList changed: save and load the new 
 static_assert(sizeof(WallContactList) == 264, "WallContactList changed: save and load the new array below");
 // (pair_loop_ and particle_loop_ are not saved: a split of the work between
 // threads, learnt again in a few steps, with no effect on the results.)
-static_assert(sizeof(System) == 1264,
+static_assert(sizeof(System) == 1336,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 
@@ -301,8 +301,6 @@ void checkParams(const SystemParams& p) {
 
 void checkParticles(ParticleStore& p) {
   const std::size_t n = p.rawIds().size();
-  for (std::size_t k = 0; k < p.columnCount(); ++k)
-    checkSize("particle column " + std::to_string(k), p.rawColumn(k).size(), n);
   checkSize("particles.flags", p.rawFlags().size(), n);
   const std::int64_t next = p.nextId();
   for (std::size_t i = 0; i < n; ++i)
@@ -344,7 +342,8 @@ void saveSystemState(const System& s, StateWriter& out) {
     } else if (f.field == ParticleField::Id) {
       out.writeBlock("particles.id", p.ids(), sizeof(std::int64_t), n);
     } else {
-      for (int c = 0; c < f.components; ++c) out.writeBlock(columnName(f, c), p.column(f.field, c), sizeof(double), n);
+      for (int c = 0; c < f.components; ++c)
+        out.writeBlock(columnName(f, c), p.copyColumn(f.field, c).data(), sizeof(double), n);
     }
   }
   out.write("particles.next_id", p.nextId());
@@ -383,19 +382,33 @@ void loadSystemState(System& s, StateReader& in) {
   std::vector<Wall> walls(s.walls_.size());
   for (std::size_t i = 0; i < walls.size(); ++i) transferWall(io, walls[i], i);
 
+  // The real columns are read first and placed into the store's records once
+  // their lengths are known to match the ids'.
   ParticleStore particles;
+  struct ReadColumn {
+    const FieldSpec* field;
+    int component;
+    std::vector<double> values;
+  };
+  std::vector<ReadColumn> columns;
   for (const FieldSpec& f : kParticleFields) {
     if (f.field == ParticleField::Flags) {
       in.readVector("particles.flags", particles.rawFlags());
     } else if (f.field == ParticleField::Id) {
       in.readVector("particles.id", particles.rawIds());
     } else {
-      for (int c = 0; c < f.components; ++c)
-        in.readVector(columnName(f, c),
-                      particles.rawColumn(static_cast<std::size_t>(ParticleStore::firstColumn(f.field) + c)));
+      for (int c = 0; c < f.components; ++c) {
+        columns.push_back({&f, c, {}});
+        in.readVector(columnName(f, c), columns.back().values);
+      }
     }
   }
   particles.setNextId(in.read<std::int64_t>("particles.next_id"));
+  const std::size_t particle_count = particles.rawIds().size();
+  for (const ReadColumn& c : columns) checkSize(columnName(*c.field, c.component), c.values.size(), particle_count);
+  checkSize("particles.flags", particles.rawFlags().size(), particle_count);
+  particles.resize(particle_count);
+  for (const ReadColumn& c : columns) particles.assignColumn(c.field->field, c.component, c.values);
 
   CandidateList candidates;
   transferCandidates(io, candidates);

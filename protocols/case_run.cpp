@@ -60,7 +60,7 @@ struct RunnerState {
   std::int32_t stage = kGenerate;
   std::int32_t loosen_rounds = 0;
   std::int32_t strict_consolidation = 0;  // the present consolidation: a ConsolidationKind
-  std::int32_t specimen_shared = 0;  // 1: generation and consolidation come from the specimen store
+  std::int32_t specimen_shared = 0;       // 1: generation and consolidation come from the specimen store
   std::uint64_t snapshots = 0;
   std::uint64_t particles_generated = 0;
   std::uint64_t particles_deleted = 0;
@@ -126,8 +126,9 @@ ParticleSnapshot takeSnapshot(const System& system, const std::string& phase, bo
   s.phase = phase;
   const std::size_t n = p.size();
   s.position.resize(3 * n), s.velocity.resize(3 * n), s.angular_velocity.resize(3 * n);
-  s.radius.assign(p.radius(), p.radius() + n);
+  s.radius.resize(n);
   s.id.assign(p.ids(), p.ids() + n);
+  for (std::size_t i = 0; i < n; ++i) s.radius[i] = p.radius()[i];
   for (std::size_t i = 0; i < n; ++i)
     for (int c = 0; c < 3; ++c) {
       s.position[3 * i + c] = p.pos(c)[i];
@@ -309,9 +310,8 @@ void Runner::applyEquilibriumRatio() {
   // Before cycling, the holds at fixed height bring the specimen to rest (to
   // the full ratio); the servo before them only has to reach the stress.
   const double full = case_.number("consolidation.unbalanced_ratio");
-  test_->setEquilibriumRatio(state_.strict_consolidation == kFinal
-                                 ? full
-                                 : std::max(full, case_.number("specimen.round_unbalanced_ratio")));
+  test_->setEquilibriumRatio(
+      state_.strict_consolidation == kFinal ? full : std::max(full, case_.number("specimen.round_unbalanced_ratio")));
 }
 
 // Consolidation ended: correct the porosity, loosen by deletion, or go on to shear.
@@ -394,8 +394,8 @@ void Runner::consolidationFinished() {
     // The specimen goes on with the material's friction, as after a deletion:
     // it is the friction it holds its stress with from here on.
     system_.setLaw(linearSpringLaw(caseLaw(case_, case_.number("material.friction"))));
-    const std::string where = r.porosity > target + tol ? "porosity above the target at a relaxed equilibrium"
-                                                        : "porosity on target";
+    const std::string where =
+        r.porosity > target + tol ? "porosity above the target at a relaxed equilibrium" : "porosity on target";
     progress_.note("consolidate: " + where +
                    (case_.test() == kCyclicSimpleShear
                         ? "; to full equilibrium, then holding the height until sigma_v stops relaxing"
@@ -421,8 +421,8 @@ void Runner::beginShear() {
     std::ostringstream m;
     m << "the shear is not quasi-static: with the mass scaling the consolidated specimen needs for the step to "
          "stay stable ("
-      << system_.massScale() << "), its inertial number is " << state_.inertial_number << ", above the bound "
-      << bound << "; lower numerics.time_step (or numerics.shear_time_step) or the loading rate";
+      << system_.massScale() << "), its inertial number is " << state_.inertial_number << ", above the bound " << bound
+      << "; lower numerics.time_step (or numerics.shear_time_step) or the loading rate";
     throw RunError(m.str());
   }
   test_->beginShear();
@@ -462,8 +462,8 @@ void Runner::runLongPhase(bool shear) {
       checkpoint();
       progress_.endPhase();
       std::ostringstream m;
-      m << "stopped on request at step " << system_.stepCount() << " (" << kStageNames[stage]
-        << "); the checkpoint in " << options_.out_dir.string() << " holds everything: continue with --resume";
+      m << "stopped on request at step " << system_.stepCount() << " (" << kStageNames[stage] << "); the checkpoint in "
+        << options_.out_dir.string() << " holds everything: continue with --resume";
       throw RunStopped(m.str());
     }
   }
@@ -525,8 +525,7 @@ void Runner::readState(std::istream& in, const fs::path& path, bool specimen) {
     r.finish();
   } catch (const StateError& e) {
     throw RunError((specimen ? "the stored specimen " : "the checkpoint ") + path.string() +
-                   " cannot be used: " + e.what() +
-                   (specimen ? "; delete its folder" : "; start over with --force"));
+                   " cannot be used: " + e.what() + (specimen ? "; delete its folder" : "; start over with --force"));
   } catch (const CaseError& e) {
     throw RunError("the stored specimen " + path.string() + " holds a case this build cannot read (" + e.what() +
                    "); delete its folder");
@@ -560,7 +559,8 @@ bool Runner::startFromStoredSpecimen() {
   if (state_.stage != kShear || stored->snapshots.size() != state_.snapshots)
     throw RunError("the stored specimen " + stored->folder.string() +
                    " is not a consolidated specimen with its snapshots; delete its folder");
-  for (std::size_t k = 0; k < stored->snapshots.size(); ++k) fs::copy_file(stored->snapshots[k], snapshotFile(k), fs::copy_options::overwrite_existing);
+  for (std::size_t k = 0; k < stored->snapshots.size(); ++k)
+    fs::copy_file(stored->snapshots[k], snapshotFile(k), fs::copy_options::overwrite_existing);
   state_.specimen_shared = 1;
   state_.started_unix = std::chrono::system_clock::to_time_t(std::chrono::system_clock::now());
   std::ostringstream s;

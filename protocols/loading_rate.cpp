@@ -23,7 +23,8 @@ double inertialNumber(const System& system, double strain_rate, double stress) {
 double servoSpeedLimit(const System& system) {
   const ParticleStore& p = system.particles();
   if (p.size() == 0) return 0.0;
-  const double r_min = *std::min_element(p.radius(), p.radius() + p.size());
+  double r_min = p.radius()[0];
+  for (std::size_t i = 1; i < p.size(); ++i) r_min = std::min(r_min, p.radius()[i]);
   return 0.01 * r_min / system.timeStep();
 }
 

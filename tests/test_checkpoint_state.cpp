@@ -127,7 +127,7 @@ Snapshot snapshot(const System& s) {
   const std::size_t n = p.size();
   for (const FieldSpec& f : kParticleFields)
     if (f.type == FieldType::Float64)
-      for (int c = 0; c < f.components; ++c) snap.columns.emplace_back(p.column(f.field, c), p.column(f.field, c) + n);
+      for (int c = 0; c < f.components; ++c) snap.columns.push_back(p.copyColumn(f.field, c));
   snap.flags.assign(p.flags(), p.flags() + n);
   snap.ids.assign(p.ids(), p.ids() + n);
   for (const Wall& w : s.walls()) {

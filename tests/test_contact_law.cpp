@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "measurements.h"
+#include "pair_forces.h"
 #include "test_support.h"
 
 using namespace dem;
@@ -122,4 +123,45 @@ TEST(ContactLaw, ShearHistoryFollowsTheRotatingTangentPlane) {
   law.pairForce(c, 1e-7, shear);
   EXPECT_NEAR(shear.dot(c.normal), 0.0, 1e-22);
   EXPECT_NEAR(shear.norm(), 1e-8, 1e-20);
+}
+
+// The pair pass reads each pair's two records whole and unpacks them four
+// pairs at a time (pair_forces.h). Every slot of a list longer than one chunk,
+// whose length is no multiple of four, must get the force the law gives for
+// its own two particles, built here field by field.
+TEST(ContactLaw, EverySlotOfALongListGetsTheForceOfItsOwnPair) {
+  System s = makeSystem(sandLaw());
+  addSqueezedLattice(s, 7, 1e-4, 0.01, 0.05, 1e-3, 11);
+  Random rng(12);
+  for (std::size_t i = 0; i < s.particles().size(); ++i)
+    s.particles().setAngularVelocity(i, {rng.uniform(-10, 10), rng.uniform(-10, 10), rng.uniform(-10, 10)});
+  s.updateNeighbours();
+  const double dt = 2e-8;  // s: relative velocities turn into shear in one step
+  const auto& law = std::get<LinearSpringCoulomb<false>>(s.law());
+  computePairForces(law, s.particles(), s.mutablePairs(), dt);  // every history starts at zero
+  const PairList& pairs = s.pairs();
+  const ParticleStore& p = s.particles();
+  ASSERT_GT(pairs.size(), 3u * 64u);
+  ASSERT_NE(pairs.size() % 4, 0u);
+  int touching = 0;
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const std::size_t i = static_cast<std::size_t>(pairs.first[k]), j = static_cast<std::size_t>(pairs.second[k]);
+    const Eigen::Vector3d d = p.position(j) - p.position(i);
+    ContactPoint c;
+    c.normal = d.normalized();
+    c.overlap = p.radius()[i] + p.radius()[j] - d.norm();
+    const Eigen::Vector3d spin = p.radius()[i] * p.angularVelocity(i) + p.radius()[j] * p.angularVelocity(j);
+    c.rel_velocity = p.velocity(j) - p.velocity(i) - spin.cross(c.normal);
+    c.radius_i = p.radius()[i];
+    c.radius_j = p.radius()[j];
+    c.effective_mass = 1.0 / (p.invMass()[i] + p.invMass()[j]);
+    ShearHistory h = ShearHistory::Zero();
+    const Eigen::Vector3d expected = law.pairForce(c, dt, h);
+    touching += c.overlap > 0.0;
+    const double scale = 1e-12 * expected.norm() + 1e-30;
+    for (int q = 0; q < 3; ++q) EXPECT_NEAR(pairs.result[k].force[q], expected[q], scale) << "slot " << k;
+    const Eigen::Vector3d arm = c.normal.cross(expected);
+    for (int q = 0; q < 3; ++q) EXPECT_NEAR(pairs.result[k].arm[q], arm[q], scale) << "slot " << k;
+  }
+  EXPECT_GT(touching, 100);
 }

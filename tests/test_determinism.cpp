@@ -36,8 +36,8 @@ Snapshot runPacking(int threads) {
   s.setTimeStep(1e-8);
   s.run(3000);
   Snapshot snap;
-  for (std::size_t c = 0; c < s.particles().columnCount(); ++c) {
-    const auto& col = s.particles().rawColumn(c);
+  for (std::size_t c = 0; c < ParticleStore::kArrayCount; ++c) {
+    const auto& col = s.particles().rawArray(c);
     snap.state.insert(snap.state.end(), col.begin(), col.end());
   }
   for (std::size_t i = 0; i < s.particles().size(); ++i) {

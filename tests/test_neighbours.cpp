@@ -188,8 +188,8 @@ std::vector<double> runPackingWithForceGap(double force_gap_fraction, std::uint6
   s.run(2000);
   refreshes = s.refreshCount();
   std::vector<double> state;
-  for (std::size_t c = 0; c < s.particles().columnCount(); ++c) {
-    const auto& col = s.particles().rawColumn(c);
+  for (std::size_t c = 0; c < ParticleStore::kArrayCount; ++c) {
+    const auto& col = s.particles().rawArray(c);
     state.insert(state.end(), col.begin(), col.end());
   }
   return state;

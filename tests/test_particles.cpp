@@ -7,24 +7,44 @@
 using namespace dem;
 using namespace dem::testing;
 
-TEST(ParticleStore, SchemaColumnsCoverEveryRealComponentOnce) {
-  int expected = 0;
+// Every real component of the schema has a place of its own in the records:
+// writing one column and reading all back changes that column only.
+TEST(ParticleStore, EverySchemaColumnHasItsOwnPlace) {
+  ParticleStore store;
+  for (int k = 0; k < 5; ++k) store.add({Eigen::Vector3d(k, 0, 0), 1e-4, kDensity});
+  std::vector<std::pair<ParticleField, int>> columns;
   for (const FieldSpec& f : kParticleFields) {
     EXPECT_EQ(fieldSpec(f.field).name, f.name);
-    if (f.type == FieldType::Float64) {
-      EXPECT_EQ(ParticleStore::firstColumn(f.field), expected);
-      expected += f.components;
-    }
+    if (f.type == FieldType::Float64)
+      for (int c = 0; c < f.components; ++c) columns.emplace_back(f.field, c);
   }
-  ParticleStore store;
-  EXPECT_EQ(static_cast<int>(store.columnCount()), expected);
+  ASSERT_EQ(columns.size(), 13u);
+  for (std::size_t a = 0; a < columns.size(); ++a) {
+    const std::vector<double> marks = {100.0 + a, 200.0 + a, 300.0 + a, 400.0 + a, 500.0 + a};
+    store.assignColumn(columns[a].first, columns[a].second, marks);
+  }
+  for (std::size_t a = 0; a < columns.size(); ++a) {
+    const std::vector<double> expected = {100.0 + a, 200.0 + a, 300.0 + a, 400.0 + a, 500.0 + a};
+    EXPECT_EQ(store.copyColumn(columns[a].first, columns[a].second), expected) << "column " << a;
+  }
+  // The named accessors read the same places.
+  EXPECT_EQ(store.pos(1)[2], 300.0 + 1);
+  EXPECT_EQ(store.radius()[4], 500.0 + 9);
+  EXPECT_EQ(store.invMass()[0], 100.0 + 11);
+  EXPECT_EQ(store.angVel(2)[3], 400.0 + 8);
+  EXPECT_EQ(store.invInertia()[1], 200.0 + 12);
+  EXPECT_THROW(store.assignColumn(ParticleField::Radius, 0, std::vector<double>(4, 1.0)), std::invalid_argument);
 }
 
-TEST(ParticleStore, ColumnsAreCacheLineAligned) {
+TEST(ParticleStore, ArraysAreCacheLineAlignedAndRecordsWhole) {
   ParticleStore store;
   for (int k = 0; k < 10; ++k) store.add({Eigen::Vector3d(k, 0, 0), 1e-4, kDensity});
-  for (std::size_t c = 0; c < store.columnCount(); ++c)
-    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(store.rawColumn(c).data()) % kFieldAlignment, 0u);
+  for (std::size_t c = 0; c < ParticleStore::kArrayCount; ++c)
+    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(store.rawArray(c).data()) % kFieldAlignment, 0u);
+  // A record is one aligned 32-byte load.
+  EXPECT_EQ(store.rawArray(0).size(), kRecordWidth * store.size());
+  EXPECT_EQ(store.positionRecords()[kRecordWidth * 7], 7.0);
+  EXPECT_EQ(store.positionRecords()[kRecordWidth * 7 + 3], 1e-4);
 }
 
 TEST(ParticleStore, MassAndInertiaFollowRadiusDensityAndScaling) {

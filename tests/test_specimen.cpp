@@ -94,8 +94,9 @@ TEST(Specimen, SameSeedSameSpecimenOnAnyThreadCount) {
   const System two = growInCylinder(12, 0.42, b);
   omp_set_num_threads(omp_get_num_procs());
   ASSERT_EQ(one.particles().size(), two.particles().size());
-  for (int c = 0; c < 3; ++c)
-    EXPECT_EQ(std::memcmp(one.particles().pos(c), two.particles().pos(c), one.particles().size() * sizeof(double)), 0);
+  const auto &a_records = one.particles().rawArray(0), &b_records = two.particles().rawArray(0);
+  ASSERT_EQ(a_records.size(), b_records.size());
+  EXPECT_EQ(std::memcmp(a_records.data(), b_records.data(), a_records.size() * sizeof(double)), 0);
   EXPECT_EQ(a.porosity, b.porosity);
 }
 
