@@ -14,6 +14,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <cstring>
 #include <span>
 #include <vector>
 
@@ -30,6 +31,7 @@ struct PairResult {
   double force[3];
   double arm[3];
 };
+static_assert(sizeof(PairResult) == 6 * sizeof(double), "the gather reads a slot as six contiguous doubles");
 
 // What the gather reads of a force list: each particle's own slots and its
 // partner slots. The step and the measurements sum through this one function,
@@ -40,17 +42,29 @@ struct SlotView {
 
   // Adds particle i's pair forces to f (N) and their arms to a (N; times the
   // radius: torque), own slots first, then partner slots, each ascending.
+  // A slot is read as three pairs of doubles, (f0, f1), (f2, a0), (a1, a2);
+  // each component is still summed in slot order, so the bits are those of
+  // a sum component by component.
   void accumulate(std::size_t i, double f[3], double a[3]) const {
+    using Two = double __attribute__((vector_size(16)));
+    Two s01 = {f[0], f[1]}, s2a0 = {f[2], a[0]}, sa12 = {a[1], a[2]};
+    const auto load = [](const double* p) {
+      Two t;
+      std::memcpy(&t, p, sizeof t);
+      return t;
+    };
     for (std::int32_t k = row[i]; k < row[i + 1]; ++k) {
-      const PairResult& r = slot[k];
-      f[0] += r.force[0], f[1] += r.force[1], f[2] += r.force[2];
-      a[0] += r.arm[0], a[1] += r.arm[1], a[2] += r.arm[2];
+      const double* r = slot[k].force;  // force[3] then arm[3], contiguous
+      s01 += load(r), s2a0 += load(r + 2), sa12 += load(r + 4);
     }
+    // As second member: minus the force, plus the arm.
+    const Two minus = {-1.0, -1.0}, minus_plus = {-1.0, 1.0};
     for (std::int32_t s = partner_start[i]; s < partner_start[i + 1]; ++s) {
-      const PairResult& r = slot[partner_slot[s]];
-      f[0] -= r.force[0], f[1] -= r.force[1], f[2] -= r.force[2];
-      a[0] += r.arm[0], a[1] += r.arm[1], a[2] += r.arm[2];
+      const double* r = slot[partner_slot[s]].force;
+      s01 += minus * load(r), s2a0 += minus_plus * load(r + 2), sa12 += load(r + 4);
     }
+    f[0] = s01[0], f[1] = s01[1], f[2] = s2a0[0];
+    a[0] = s2a0[1], a[1] = sa12[0], a[2] = sa12[1];
   }
 };
 

@@ -164,23 +164,29 @@ template <class Law>
 template <class Law>
 void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wall> walls, WallContactList& wc,
                   const ParticleKernelView& v, std::size_t begin, std::size_t end, BlockForces& out) {
-  const double* mass = v.mass;
+  // Locals, so that the stores to `out` cannot be taken to change them.
+  const SlotView slots = v.slots;
+  const double *mass = v.mass, *pos = v.pos;
   const std::int32_t* wall_row = wc.row_start.data();
   const double gx = motion.gravity.x(), gy = motion.gravity.y(), gz = motion.gravity.z();
 
   for (std::size_t i = begin; i < end; ++i) {
     double fs[3] = {mass[i] * gx, mass[i] * gy, mass[i] * gz}, as[3] = {0.0, 0.0, 0.0};
-    v.slots.accumulate(i, fs, as);
-    const double* p = v.pos + kRecordWidth * i;  // x, y, z, r
-    Eigen::Vector3d f(fs[0], fs[1], fs[2]);
-    Eigen::Vector3d t = p[3] * Eigen::Vector3d(as[0], as[1], as[2]);
-    if (wall_row[i] != wall_row[i + 1]) {
-      const double* u = v.vel + kRecordWidth * i;   // vx, vy, vz, 1/m
-      const double* w = v.spin + kRecordWidth * i;  // wx, wy, wz, 1/I
-      addWallContacts(law, walls, wc, i, {p[0], p[1], p[2]}, {u[0], u[1], u[2]}, {w[0], w[1], w[2]}, p[3], u[3],
-                      motion.dt, f, t);
-    }
+    slots.accumulate(i, fs, as);
+    const double r = pos[kRecordWidth * i + 3];
     const std::size_t m = i - begin;
+    if (wall_row[i] == wall_row[i + 1]) {
+      storeRecord(out.force + kRecordWidth * m, Record{fs[0], fs[1], fs[2], 0.0});
+      storeRecord(out.torque + kRecordWidth * m, Record{r * as[0], r * as[1], r * as[2], 0.0});
+      continue;
+    }
+    const double* p = pos + kRecordWidth * i;     // x, y, z, r
+    const double* u = v.vel + kRecordWidth * i;   // vx, vy, vz, 1/m
+    const double* w = v.spin + kRecordWidth * i;  // wx, wy, wz, 1/I
+    Eigen::Vector3d f(fs[0], fs[1], fs[2]);
+    Eigen::Vector3d t = r * Eigen::Vector3d(as[0], as[1], as[2]);
+    addWallContacts(law, walls, wc, i, {p[0], p[1], p[2]}, {u[0], u[1], u[2]}, {w[0], w[1], w[2]}, r, u[3], motion.dt,
+                    f, t);
     storeRecord(out.force + kRecordWidth * m, Record{f.x(), f.y(), f.z(), 0.0});
     storeRecord(out.torque + kRecordWidth * m, Record{t.x(), t.y(), t.z(), 0.0});
   }
