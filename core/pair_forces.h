@@ -77,27 +77,27 @@ inline void pairRecords(const double* pos, const double* vel, const double* spin
 template <int kHistory>
 void unpackPairs(const PairKernelView<kHistory>& v, const std::int32_t* first, const std::int32_t* second,
                  std::size_t n, PairInputs& in) {
-#ifndef __AVX__
-  // Without AVX a record takes two registers and the transposes cost more
-  // than they save: the same arithmetic, one component at a time.
-  const std::size_t w = kRecordWidth;
-  for (std::size_t m = 0; m < n; ++m) {
-    const double* pi = v.pos + w * static_cast<std::size_t>(first[m]);
-    const double* pj = v.pos + w * static_cast<std::size_t>(second[m]);
-    const double* vi = v.vel + w * static_cast<std::size_t>(first[m]);
-    const double* vj = v.vel + w * static_cast<std::size_t>(second[m]);
-    const double* wi = v.spin + w * static_cast<std::size_t>(first[m]);
-    const double* wj = v.spin + w * static_cast<std::size_t>(second[m]);
-    in.dx[m] = pj[0] - pi[0], in.dy[m] = pj[1] - pi[1], in.dz[m] = pj[2] - pi[2];
-    in.ri[m] = pi[3], in.rj[m] = pj[3];
-    in.sx[m] = pi[3] * wi[0] + pj[3] * wj[0];
-    in.sy[m] = pi[3] * wi[1] + pj[3] * wj[1];
-    in.sz[m] = pi[3] * wi[2] + pj[3] * wj[2];
-    in.dvx[m] = vj[0] - vi[0], in.dvy[m] = vj[1] - vi[1], in.dvz[m] = vj[2] - vi[2];
-    in.inv_m_sum[m] = vi[3] + vj[3];
+  if constexpr (!kRecordInOneRegister) {
+    // The transposes cost more than they save: the same arithmetic, one
+    // component at a time.
+    const std::size_t w = kRecordWidth;
+    for (std::size_t m = 0; m < n; ++m) {
+      const double* pi = v.pos + w * static_cast<std::size_t>(first[m]);
+      const double* pj = v.pos + w * static_cast<std::size_t>(second[m]);
+      const double* vi = v.vel + w * static_cast<std::size_t>(first[m]);
+      const double* vj = v.vel + w * static_cast<std::size_t>(second[m]);
+      const double* wi = v.spin + w * static_cast<std::size_t>(first[m]);
+      const double* wj = v.spin + w * static_cast<std::size_t>(second[m]);
+      in.dx[m] = pj[0] - pi[0], in.dy[m] = pj[1] - pi[1], in.dz[m] = pj[2] - pi[2];
+      in.ri[m] = pi[3], in.rj[m] = pj[3];
+      in.sx[m] = pi[3] * wi[0] + pj[3] * wj[0];
+      in.sy[m] = pi[3] * wi[1] + pj[3] * wj[1];
+      in.sz[m] = pi[3] * wi[2] + pj[3] * wj[2];
+      in.dvx[m] = vj[0] - vi[0], in.dvy[m] = vj[1] - vi[1], in.dvz[m] = vj[2] - vi[2];
+      in.inv_m_sum[m] = vi[3] + vj[3];
+    }
+    return;
   }
-  return;
-#endif
   for (std::size_t m = 0; m < n; m += 4) {
     Record d[4], s[4], dv[4];
     for (std::size_t l = 0; l < 4; ++l) {

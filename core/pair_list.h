@@ -39,6 +39,7 @@ static_assert(sizeof(PairResult) == 6 * sizeof(double), "the gather reads a slot
 struct SlotView {
   const std::int32_t *row, *partner_start, *partner_slot;
   const PairResult* slot;
+  const std::int32_t *first, *second;  // the members of each slot
 
   // Adds particle i's pair forces to f (N) and their arms to a (N; times the
   // radius: torque), own slots first, then partner slots, each ascending.
@@ -89,7 +90,9 @@ struct PairList {
   AlignedVector<PairResult> result;
 
   std::size_t size() const { return first.size(); }
-  SlotView slots() const { return {row_start.data(), partner_start.data(), partner_slot.data(), result.data()}; }
+  SlotView slots() const {
+    return {row_start.data(), partner_start.data(), partner_slot.data(), result.data(), first.data(), second.data()};
+  }
   Eigen::Vector3d forceOnFirst(std::size_t k) const {
     return {result[k].force[0], result[k].force[1], result[k].force[2]};
   }

@@ -14,7 +14,9 @@
 #include "parallel.h"
 #include "particle_store.h"
 #include "record_math.h"
+#include "slot_sums.h"
 #include "wall_contact_list.h"
+#include "wall_forces.h"
 #include "walls.h"
 
 namespace dem {
@@ -67,129 +69,59 @@ struct BlockForces {
   alignas(64) double torque[kRecordWidth * kChunkSize];
 };
 
-template <int kHistorySize>
-bool holdsHistory(const WallContactList& wc, std::size_t e) {
-  for (int q = 0; q < kHistorySize; ++q)
-    if (wc.history[static_cast<std::size_t>(q)][e] != 0.0) return true;
-  return false;
-}
-
-// A ring stack is one surface: when the ring a sphere touches changes, the
-// tangential spring goes with it (the law turns it into the new tangent plane)
-// instead of starting again from zero at every ring junction. gaps[a] is the
-// contact gap of the row's entry a.
-template <int kHistorySize>
-void handStackHistoryOn(std::span<const Wall> walls, WallContactList& wc, std::size_t i, std::span<const WallGap> gaps,
-                        double ri) {
-  const std::span<const std::int32_t> row = wc.row(i);
-  const std::size_t first = static_cast<std::size_t>(wc.row_start[i]);
-  for (std::size_t a = 0; a < row.size(); ++a) {
-    const std::size_t from = first + a;
-    const Wall& wall = walls[static_cast<std::size_t>(row[a])];
-    if (wall.stack < 0 || !holdsHistory<kHistorySize>(wc, from)) continue;
-    if (gaps[a].applies && gaps[a].distance < ri) continue;
-    for (std::size_t b = 0; b < row.size(); ++b) {
-      const std::size_t to = first + b;
-      if (b == a || walls[static_cast<std::size_t>(row[b])].stack != wall.stack) continue;
-      if (!gaps[b].applies || gaps[b].distance >= ri || holdsHistory<kHistorySize>(wc, to)) continue;
-      for (int q = 0; q < kHistorySize; ++q) {
-        auto& column = wc.history[static_cast<std::size_t>(q)];
-        column[to] = column[from];
-        column[from] = 0.0;
-      }
-      break;
-    }
-  }
-}
-
-// Wall contacts of particle i: adds their force and torque, and records what
-// each contact does to its wall. Kept out of line: most particles touch no wall.
-template <class Law>
-[[gnu::noinline]] void addWallContacts(const Law& law, std::span<const Wall> walls, WallContactList& wc, std::size_t i,
-                                       const Eigen::Vector3d& xi, const Eigen::Vector3d& vi, const Eigen::Vector3d& wi,
-                                       double ri, double inv_mi, double dt, Eigen::Vector3d& f, Eigen::Vector3d& t) {
-  const std::span<const std::int32_t> row = wc.row(i);
-  // Each wall's gap once: a ring's contact gap depends on the other rings of
-  // its stack. Most rows hold one wall, whose gap is its own.
-  WallGap single;
-  std::span<WallGap> gaps(&single, 1);
-  if (row.size() == 1) {
-    single = wallGap(walls[static_cast<std::size_t>(row[0])], xi, ri, 0.0);
-  } else {
-    static thread_local std::vector<WallGap> several;
-    several.resize(std::max(several.size(), row.size()));
-    gaps = std::span<WallGap>(several.data(), row.size());
-    contactGaps(walls, row, xi, ri, gaps);
-    handStackHistoryOn<Law::kHistorySize>(walls, wc, i, gaps, ri);
-  }
-  const std::size_t first = static_cast<std::size_t>(wc.row_start[i]);
-  for (std::size_t a = 0; a < row.size(); ++a) {
-    const std::size_t e = first + a;
-    const Wall& wall = walls[static_cast<std::size_t>(row[a])];
-    const WallGap& gap = gaps[a];
-    if (!gap.applies || gap.distance >= ri) {
-      // A candidate within the skin but not touching: no force, history forgotten.
-      for (int q = 0; q < Law::kHistorySize; ++q) wc.history[static_cast<std::size_t>(q)][e] = 0.0;
-      for (int q = 0; q < 3; ++q) wc.force[q][e] = wc.moment[q][e] = 0.0;
-      wc.stiffness[e] = wc.normal_force[e] = 0.0;
-      continue;
-    }
-    ContactPoint c;
-    c.normal = gap.normal;
-    c.overlap = ri - gap.distance;
-    c.rel_velocity = gap.surface_velocity - vi - ri * wi.cross(gap.normal);
-    c.radius_i = ri;
-    c.radius_j = 0.0;
-    c.effective_mass = 1.0 / inv_mi;
-    typename Law::History h;
-    for (int q = 0; q < Law::kHistorySize; ++q) h[q] = wc.history[static_cast<std::size_t>(q)][e];
-    const Eigen::Vector3d fw = law.wallForce(c, wall.stiffness, wall.friction, dt, h);
-    for (int q = 0; q < Law::kHistorySize; ++q) wc.history[static_cast<std::size_t>(q)][e] = h[q];
-    f += fw;
-    t += ri * gap.normal.cross(fw);
-    const Eigen::Vector3d contact = xi + gap.distance * gap.normal;
-    const Eigen::Vector3d moment = (contact - wall.origin).cross(-fw);
-    for (int q = 0; q < 3; ++q) {
-      wc.force[q][e] = -fw[q];
-      wc.moment[q][e] = moment[q];
-    }
-    wc.stiffness[e] = law.wallNormalStiffness(ri, wall.stiffness);
-    wc.normal_force[e] = -fw.dot(gap.normal);  // the wall is pushed along n, away from the sphere
-  }
-}
-
 // Gathers the force and torque on every particle of [begin, end), at most
-// kChunkSize, from its pair slots (in a fixed order) and its wall contacts,
-// into `out` (index i - begin). Scalar: the rows have different lengths.
+// kChunkSize, from its pair slots (in a fixed order, slot_sums.h) and then its
+// wall contacts (wall_forces.h), into `out` (index i - begin).
 template <class Law>
 void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wall> walls, WallContactList& wc,
                   const ParticleKernelView& v, std::size_t begin, std::size_t end, BlockForces& out) {
+  static_assert(kChunkSize <= kSlotSumBlock);
   // Locals, so that the stores to `out` cannot be taken to change them.
-  const SlotView slots = v.slots;
   const double *mass = v.mass, *pos = v.pos;
   const std::int32_t* wall_row = wc.row_start.data();
   const double gx = motion.gravity.x(), gy = motion.gravity.y(), gz = motion.gravity.z();
 
-  for (std::size_t i = begin; i < end; ++i) {
-    double fs[3] = {mass[i] * gx, mass[i] * gy, mass[i] * gz}, as[3] = {0.0, 0.0, 0.0};
-    slots.accumulate(i, fs, as);
-    const double r = pos[kRecordWidth * i + 3];
-    const std::size_t m = i - begin;
-    if (wall_row[i] == wall_row[i + 1]) {
+  if constexpr (kRecordInOneRegister) {
+    BlockSlotSums sums;
+    for (std::size_t i = begin; i < end; ++i) {
+      double* s = sums.sum(i - begin);
+      storeRecord(s, Record{mass[i] * gx, mass[i] * gy, mass[i] * gz, 0.0});
+      storeHalfRecord(s + 4, HalfRecord{0.0, 0.0});
+    }
+    sumSlotsOfBlock(v.slots, begin, end, sums);
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::size_t m = i - begin;
+      const double* s = sums.sum(m);  // f0, f1, f2, a0, a1, a2
+      const double r = pos[kRecordWidth * i + 3];
+      storeRecord(out.force + kRecordWidth * m, Record{s[0], s[1], s[2], 0.0});
+      storeRecord(out.torque + kRecordWidth * m, Record{r * s[3], r * s[4], r * s[5], 0.0});
+    }
+  } else {
+    // Without AVX the segmented sum's selects cost more than the row loops'
+    // branches they replace (+103 M instructions in the perf gate's 30
+    // steps): one row at a time, the same bits.
+    for (std::size_t i = begin; i < end; ++i) {
+      double fs[3] = {mass[i] * gx, mass[i] * gy, mass[i] * gz}, as[3] = {0.0, 0.0, 0.0};
+      v.slots.accumulate(i, fs, as);
+      const double r = pos[kRecordWidth * i + 3];
+      const std::size_t m = i - begin;
       storeRecord(out.force + kRecordWidth * m, Record{fs[0], fs[1], fs[2], 0.0});
       storeRecord(out.torque + kRecordWidth * m, Record{r * as[0], r * as[1], r * as[2], 0.0});
-      continue;
     }
-    const double* p = pos + kRecordWidth * i;     // x, y, z, r
-    const double* u = v.vel + kRecordWidth * i;   // vx, vy, vz, 1/m
-    const double* w = v.spin + kRecordWidth * i;  // wx, wy, wz, 1/I
-    Eigen::Vector3d f(fs[0], fs[1], fs[2]);
-    Eigen::Vector3d t = r * Eigen::Vector3d(as[0], as[1], as[2]);
-    addWallContacts(law, walls, wc, i, {p[0], p[1], p[2]}, {u[0], u[1], u[2]}, {w[0], w[1], w[2]}, r, u[3], motion.dt,
-                    f, t);
-    storeRecord(out.force + kRecordWidth * m, Record{f.x(), f.y(), f.z(), 0.0});
-    storeRecord(out.torque + kRecordWidth * m, Record{t.x(), t.y(), t.z(), 0.0});
   }
+
+  const std::size_t first_entry = static_cast<std::size_t>(wall_row[begin]);
+  const std::size_t entries = static_cast<std::size_t>(wall_row[end]) - first_entry;
+  if (entries == 0) return;
+  static thread_local WallEntryBatch batch;  // grows to the largest chunk once
+  batch.reset(first_entry, entries);
+  for (std::size_t i = begin; i < end; ++i) {
+    if (wall_row[i] == wall_row[i + 1]) continue;
+    wallEntryInputs<Law::kHistorySize>(walls, wc, i, i - begin, pos + kRecordWidth * i, v.vel + kRecordWidth * i,
+                                       v.spin + kRecordWidth * i, batch);
+  }
+  wallEntryForces(law, motion.dt, wc, batch);
+  addWallEntryForces(batch, out.force, out.torque);
 }
 
 // The record of a velocity after one step of PFC local damping
@@ -225,25 +157,24 @@ inline double advanceParticles(const MotionParams& motion, const ParticleKernelV
     // study may be locked, in random order.
     const bool moves = !(fl & flag::kFixed);
     const bool spins = !(fl & (flag::kFixed | flag::kRotationLocked));
-#ifdef __AVX__
-    const Record velocity =
-        stepVelocity(loadRecord(u), loadRecord(f.force + kRecordWidth * m), u[3] * dt, alpha, moves);
-    const Record spin = stepVelocity(loadRecord(w), loadRecord(f.torque + kRecordWidth * m), w[3] * dt, alpha, spins);
-    const Record old_position = loadRecord(x);
-    storeRecord(u, velocity);
-    storeRecord(w, spin);
-    storeRecord(x, select(kVectorLanes, old_position + velocity * dt, old_position));  // the radius stays
-#else
-    // Without AVX a record takes two registers: the same arithmetic, one
-    // component at a time.
-    const double im = u[3] * dt, ii = w[3] * dt;
-    const double *fr = f.force + kRecordWidth * m, *tr = f.torque + kRecordWidth * m;
-    for (int c = 0; c < 3; ++c) {
-      u[c] = moves ? u[c] + locallyDamped(fr[c], u[c], alpha) * im : 0.0;
-      x[c] += u[c] * dt;
-      w[c] = spins ? w[c] + locallyDamped(tr[c], w[c], alpha) * ii : 0.0;
+    if constexpr (kRecordInOneRegister) {
+      const Record velocity =
+          stepVelocity(loadRecord(u), loadRecord(f.force + kRecordWidth * m), u[3] * dt, alpha, moves);
+      const Record spin = stepVelocity(loadRecord(w), loadRecord(f.torque + kRecordWidth * m), w[3] * dt, alpha, spins);
+      const Record old_position = loadRecord(x);
+      storeRecord(u, velocity);
+      storeRecord(w, spin);
+      storeRecord(x, select(kVectorLanes, old_position + velocity * dt, old_position));  // the radius stays
+    } else {
+      // The same arithmetic, one component at a time.
+      const double im = u[3] * dt, ii = w[3] * dt;
+      const double *fr = f.force + kRecordWidth * m, *tr = f.torque + kRecordWidth * m;
+      for (int c = 0; c < 3; ++c) {
+        u[c] = moves ? u[c] + locallyDamped(fr[c], u[c], alpha) * im : 0.0;
+        x[c] += u[c] * dt;
+        w[c] = spins ? w[c] + locallyDamped(tr[c], w[c], alpha) * ii : 0.0;
+      }
     }
-#endif
     const double dx = (x[0] - sx[i]) - ox[i], dy = (x[1] - sy[i]) - oy[i], dz = (x[2] - sz[i]) - oz[i];
     max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
   }

@@ -9,6 +9,15 @@
 namespace dem {
 
 using Record = double __attribute__((vector_size(32)));
+
+// Whether a record fits one vector register (AVX). Without AVX each record
+// operation is two SSE2 instructions and each select three, and the kernels
+// that would pay more for that than they save take their scalar paths.
+#ifdef __AVX__
+inline constexpr bool kRecordInOneRegister = true;
+#else
+inline constexpr bool kRecordInOneRegister = false;
+#endif
 using RecordMask = std::int64_t __attribute__((vector_size(32)));  // -1: lane selected, 0: not
 
 inline Record loadRecord(const double* p) {
@@ -17,6 +26,17 @@ inline Record loadRecord(const double* p) {
   return r;
 }
 inline void storeRecord(double* p, Record r) { std::memcpy(p, &r, sizeof r); }
+
+// Half a record: two doubles, one SSE2 register.
+using HalfRecord = double __attribute__((vector_size(16)));
+using HalfRecordMask = std::int64_t __attribute__((vector_size(16)));
+
+inline HalfRecord loadHalfRecord(const double* p) {
+  HalfRecord r;
+  std::memcpy(&r, p, sizeof r);
+  return r;
+}
+inline void storeHalfRecord(double* p, HalfRecord r) { std::memcpy(p, &r, sizeof r); }
 
 // The lanes of a vector quantity, (x, y, z); the fourth holds a scalar field.
 inline constexpr RecordMask kVectorLanes = {-1, -1, -1, 0};

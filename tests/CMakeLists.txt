@@ -10,6 +10,7 @@ add_executable(core_tests
   test_measurements.cpp
   test_neighbours.cpp
   test_particles.cpp
+  test_slot_sums.cpp
   test_walls.cpp)
 target_link_libraries(core_tests PRIVATE dem_core GTest::gtest_main)
 

@@ -1,9 +1,13 @@
 // Sphere-wall contacts: planes, bounded planes, cylinders and rings.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <span>
+
 #include "measurements.h"
 #include "servo.h"
 #include "test_support.h"
+#include "wall_forces.h"
 
 using namespace dem;
 using namespace dem::testing;
@@ -331,4 +335,71 @@ TEST(Walls, TheGapsOfAWholeRowAreThoseOfEachEntry) {
   }
   EXPECT_GT(compared, 500);
   EXPECT_GT(yielded, 100);  // the rule was exercised, not only the plain gaps
+}
+
+TEST(Walls, EveryEntryOfAChunkGetsTheForceOfItsOwnContact) {
+  // The particle pass runs the law over all the wall entries of a chunk at
+  // once (wall_forces.h), a loop that vectorises: each entry must still get
+  // the force of its own contact, touching or not, in the vector body and in
+  // the remainder alike.
+  System s = makeSystem(sandLaw());
+  const double r = 1e-4, squeeze = 0.01;
+  addSqueezedLattice(s, 7, r, squeeze, 0.05, 1e-3, 5);
+  addBoxWalls(s, latticeSide(7, r, squeeze), kWallStiffness, 0.3);
+  s.walls()[5].velocity = Eigen::Vector3d(0.02, -0.01, -0.05);
+  Random rng(6);
+  for (std::size_t i = 0; i < s.particles().size(); ++i)
+    s.particles().setAngularVelocity(i, {rng.uniform(-10, 10), rng.uniform(-10, 10), rng.uniform(-10, 10)});
+  s.updateNeighbours();
+  const auto& law = std::get<LinearSpringCoulomb<false>>(s.law());
+  const ParticleStore& p = s.particles();
+  const std::span<const Wall> walls(s.walls());
+  WallContactList wc = s.wallContacts();  // every history starts at zero
+  const double dt = 2e-8;
+  const std::size_t n = p.size(), chunk = 128;
+  int touching = 0, apart = 0;
+  for (std::size_t begin = 0; begin < n; begin += chunk) {
+    const std::size_t end = std::min(n, begin + chunk);
+    const std::size_t first = static_cast<std::size_t>(wc.row_start[begin]);
+    detail::WallEntryBatch batch;
+    batch.reset(first, static_cast<std::size_t>(wc.row_start[end]) - first);
+    for (std::size_t i = begin; i < end; ++i)
+      detail::wallEntryInputs<3>(walls, wc, i, i - begin, p.positionRecords() + 4 * i, p.velocityRecords() + 4 * i,
+                                 p.spinRecords() + 4 * i, batch);
+    detail::wallEntryForces(law, dt, wc, batch);
+    for (std::size_t i = begin; i < end; ++i) {
+      const std::span<const std::int32_t> row = wc.row(i);
+      for (std::size_t a = 0; a < row.size(); ++a) {
+        const std::size_t e = static_cast<std::size_t>(wc.row_start[i]) + a;
+        const Wall& wall = walls[static_cast<std::size_t>(row[a])];
+        const double ri = p.radius()[i];
+        const WallGap gap = contactGap(walls, row, static_cast<std::size_t>(row[a]), p.position(i), ri);
+        const bool touches = gap.applies && gap.distance < ri;
+        Eigen::Vector3d expected = Eigen::Vector3d::Zero();
+        if (touches) {
+          ContactPoint c;
+          c.normal = gap.normal;
+          c.overlap = ri - gap.distance;
+          c.rel_velocity = gap.surface_velocity - p.velocity(i) - ri * p.angularVelocity(i).cross(gap.normal);
+          c.radius_i = ri;
+          c.radius_j = 0.0;
+          c.effective_mass = 1.0 / p.invMass()[i];
+          ShearHistory h = ShearHistory::Zero();
+          expected = law.wallForce(c, wall.stiffness, wall.friction, dt, h);
+          ++touching;
+        } else {
+          ++apart;
+        }
+        const double scale = 1e-12 * expected.norm() + 1e-30;
+        for (int q = 0; q < 3; ++q) EXPECT_NEAR(-wc.force[q][e], expected[q], scale) << "entry " << e;
+        EXPECT_NEAR(wc.normal_force[e], -expected.dot(gap.normal), scale) << "entry " << e;
+        if (!touches) {
+          EXPECT_EQ(wc.stiffness[e], 0.0) << "entry " << e;
+          EXPECT_EQ(wc.history[0][e], 0.0) << "entry " << e;
+        }
+      }
+    }
+  }
+  EXPECT_GT(touching, 100);
+  EXPECT_GT(apart, 10);
 }

@@ -1,0 +1,103 @@
+// The pair forces of a block of particles summed in one flat pass over the
+// block's slots (a segmented sum), instead of one short loop per particle:
+// rows of 0 to 6 slots end where the branch predictor cannot learn, and each
+// of those exits cost more than the row's additions. The running sum carries
+// on while consecutive slots belong to the same particle and restarts from
+// the particle's starting value when they do not, by a select, not a branch.
+// Each particle's sum runs in the order of SlotView::accumulate (own slots,
+// then partner slots, each ascending), so its bits are the same.
+#pragma once
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdint>
+
+#include "pair_list.h"
+#include "record_math.h"
+
+namespace dem {
+
+// Particles a block sums at most.
+inline constexpr std::size_t kSlotSumBlock = 128;
+
+// Doubles per particle in a sum: (f0, f1, f2, a0) then (a1, a2), force and
+// arm as a slot holds them; two lanes unused, so that each sum is aligned.
+inline constexpr std::size_t kSumStride = 8;
+
+// A block's sums, each beside a second copy that a pass reads its starting
+// values from: a pass must not read what it writes, or the select would wait
+// for the store of the previous slot. Side by side rather than in two arrays
+// 8 KiB apart, whose equal low address bits make the CPU hold each load
+// until the store before it resolves (4K aliasing).
+struct BlockSlotSums {
+  alignas(64) double data[2 * kSumStride * kSlotSumBlock];
+
+  // Particle m's force (N) and arm sum (N).
+  double* sum(std::size_t m) { return data + 2 * kSumStride * m; }
+  const double* sum(std::size_t m) const { return data + 2 * kSumStride * m; }
+  const double* start(std::size_t m) const { return sum(m) + kSumStride; }
+};
+
+namespace detail {
+
+// For q in [from, to): adds (or, kPartner, subtracts the force and adds the
+// arm of) the slot slot_of(q) to the sum of particle owner_of(q) - begin.
+// Entries of one particle are consecutive. A particle's sum starts from its
+// start copy; particles without an entry keep theirs. (Two interleaved
+// ranges, to overlap two chains of additions, were no faster on a Zen 5.)
+template <bool kPartner, class SlotOf, class OwnerOf>
+void segmentedSlotSum(const PairResult* slot, std::size_t from, std::size_t to, SlotOf slot_of, OwnerOf owner_of,
+                      std::size_t begin, BlockSlotSums& out) {
+  // The second member's force lanes change sign (an exact flip of the sign
+  // bit, off the chain of additions); its arm lane does not.
+  const RecordMask sign_bits = kPartner ? RecordMask{INT64_MIN, INT64_MIN, INT64_MIN, 0} : RecordMask{};
+  Record low = {0.0, 0.0, 0.0, 0.0};  // f0, f1, f2, a0
+  HalfRecord high = {0.0, 0.0};       // a1, a2
+  std::size_t previous = SIZE_MAX;    // the particle of the last entry
+  for (std::size_t q = from; q < to; ++q) {
+    const std::size_t m = static_cast<std::size_t>(owner_of(q)) - begin;
+    const double* r = slot[slot_of(q)].force;  // force[3] then arm[3], contiguous
+    const std::int64_t same = -static_cast<std::int64_t>(m == previous);
+    const double* s = out.start(m);
+    low = select(RecordMask{} + same, low, loadRecord(s));
+    high = (HalfRecordMask{} + same) ? high : loadHalfRecord(s + 4);
+    low += reinterpret_cast<Record>(reinterpret_cast<RecordMask>(loadRecord(r)) ^ sign_bits);
+    high += loadHalfRecord(r + 4);
+    storeRecord(out.sum(m), low);
+    storeHalfRecord(out.sum(m) + 4, high);
+    previous = m;
+  }
+}
+
+// Each sum into its start copy.
+inline void copySumsToStarts(BlockSlotSums& out, std::size_t count) {
+  for (std::size_t m = 0; m < count; ++m) {
+    double* s = out.sum(m);
+    storeRecord(s + kSumStride, loadRecord(s));
+    storeRecord(s + kSumStride + 4, loadRecord(s + 4));
+  }
+}
+
+}  // namespace detail
+
+// Sums the slots of particles [begin, end) (at most kSlotSumBlock) onto the
+// starting forces the caller wrote into out.sum(i - begin) (arms zero); on
+// return out.sum(i - begin) holds particle i's force and arm sums, the bits of
+// SlotView::accumulate.
+inline void sumSlotsOfBlock(const SlotView& v, std::size_t begin, std::size_t end, BlockSlotSums& out) {
+  const std::size_t count = end - begin;
+  const auto at = [](const std::int32_t* offsets, std::size_t i) { return static_cast<std::size_t>(offsets[i]); };
+  // Own slots: slot q belongs to first[q].
+  detail::copySumsToStarts(out, count);
+  detail::segmentedSlotSum<false>(
+      v.slot, at(v.row, begin), at(v.row, end), [](std::size_t q) { return q; },
+      [&v](std::size_t q) { return v.first[q]; }, begin, out);
+  // Partner slots: entry q is the slot partner_slot[q], whose second member owns it.
+  detail::copySumsToStarts(out, count);
+  detail::segmentedSlotSum<true>(
+      v.slot, at(v.partner_start, begin), at(v.partner_start, end),
+      [&v](std::size_t q) { return static_cast<std::size_t>(v.partner_slot[q]); },
+      [&v](std::size_t q) { return v.second[v.partner_slot[q]]; }, begin, out);
+}
+
+}  // namespace dem
