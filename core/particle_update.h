@@ -53,7 +53,22 @@ struct ParticleKernelView {
   const float *ox, *oy, *oz;
   const std::uint32_t* flags;
   SlotView slots;
+  bool segmented_slot_sums;  // sum the slots with sumSlotsOfBlock, not row by row (rowsOrSegments)
 };
+
+// Particles per thread up to which the gather sums slots row by row. The rows
+// have 0 to 6 slots, and their loop exits are random, but the same at every
+// step until the force list changes: a Zen 5 learns the exits of about 8k
+// particles per core (the cyclic case of 12k spheres on 2 threads was 8 %
+// faster row by row, on 1 thread 7 % slower; the race's 15k on 2 threads
+// faster row by row, its 30k slower). Beyond that the segmented sum wins.
+// Both give the same bits, so the choice never changes a result.
+inline constexpr std::size_t kRowGatherParticlesPerThread = 8192;
+
+// Whether the gather should use the segmented slot sums for n particles on `threads` threads.
+inline bool segmentedSlotSums(std::size_t n, int threads) {
+  return kRecordInOneRegister && n > kRowGatherParticlesPerThread * static_cast<std::size_t>(std::max(threads, 1));
+}
 
 // Particles per gather-and-advance chunk: small enough that their forces
 // stay in L1 between the two loops.
@@ -81,7 +96,17 @@ void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wa
   const std::int32_t* wall_row = wc.row_start.data();
   const double gx = motion.gravity.x(), gy = motion.gravity.y(), gz = motion.gravity.z();
 
-  if constexpr (kRecordInOneRegister) {
+  const std::size_t first_entry = static_cast<std::size_t>(wall_row[begin]);
+  const std::size_t entries = static_cast<std::size_t>(wall_row[end]) - first_entry;
+  static thread_local WallEntryBatch batch;  // grows to the largest chunk once
+  batch.reset(first_entry, entries);
+  const auto wall_inputs = [&](std::size_t i) {
+    if (wall_row[i] == wall_row[i + 1]) return;
+    wallEntryInputs<Law::kHistorySize>(walls, wc, i, i - begin, pos + kRecordWidth * i, v.vel + kRecordWidth * i,
+                                       v.spin + kRecordWidth * i, batch);
+  };
+
+  if (v.segmented_slot_sums) {
     BlockSlotSums sums;
     for (std::size_t i = begin; i < end; ++i) {
       double* s = sums.sum(i - begin);
@@ -96,10 +121,12 @@ void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wa
       storeRecord(out.force + kRecordWidth * m, Record{s[0], s[1], s[2], 0.0});
       storeRecord(out.torque + kRecordWidth * m, Record{r * s[3], r * s[4], r * s[5], 0.0});
     }
+    if (entries > 0)
+      for (std::size_t i = begin; i < end; ++i) wall_inputs(i);
   } else {
-    // Without AVX the segmented sum's selects cost more than the row loops'
-    // branches they replace (+103 M instructions in the perf gate's 30
-    // steps): one row at a time, the same bits.
+    // Row by row: the same bits (without AVX always, as there the segmented
+    // sum's selects cost more than the branches: +103 M instructions in the
+    // perf gate's 30 steps).
     for (std::size_t i = begin; i < end; ++i) {
       double fs[3] = {mass[i] * gx, mass[i] * gy, mass[i] * gz}, as[3] = {0.0, 0.0, 0.0};
       v.slots.accumulate(i, fs, as);
@@ -107,19 +134,10 @@ void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wa
       const std::size_t m = i - begin;
       storeRecord(out.force + kRecordWidth * m, Record{fs[0], fs[1], fs[2], 0.0});
       storeRecord(out.torque + kRecordWidth * m, Record{r * as[0], r * as[1], r * as[2], 0.0});
+      wall_inputs(i);
     }
   }
-
-  const std::size_t first_entry = static_cast<std::size_t>(wall_row[begin]);
-  const std::size_t entries = static_cast<std::size_t>(wall_row[end]) - first_entry;
   if (entries == 0) return;
-  static thread_local WallEntryBatch batch;  // grows to the largest chunk once
-  batch.reset(first_entry, entries);
-  for (std::size_t i = begin; i < end; ++i) {
-    if (wall_row[i] == wall_row[i + 1]) continue;
-    wallEntryInputs<Law::kHistorySize>(walls, wc, i, i - begin, pos + kRecordWidth * i, v.vel + kRecordWidth * i,
-                                       v.spin + kRecordWidth * i, batch);
-  }
   wallEntryForces(law, motion.dt, wc, batch);
   addWallEntryForces(batch, out.force, out.torque);
 }
@@ -212,6 +230,7 @@ double updateParticles(const Law& law, const MotionParams& motion, std::span<con
   v.oz = built_at.refresh_offset[2].data();
   v.flags = p.flags();
   v.slots = pairs.slots();
+  v.segmented_slot_sums = detail::segmentedSlotSums(p.size(), omp_get_max_threads());
   const auto block = [&](std::size_t begin, std::size_t end) {
     return detail::particleBlock(law, motion, walls, wall_contacts, v, begin, end);
   };
