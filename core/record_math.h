@@ -9,6 +9,7 @@
 namespace dem {
 
 using Record = double __attribute__((vector_size(32)));
+using RecordMask = std::int64_t __attribute__((vector_size(32)));  // -1: lane selected, 0: not
 
 // Whether a record fits one vector register (AVX). Without AVX each record
 // operation is two SSE2 instructions and each select three, and the kernels
@@ -18,7 +19,6 @@ inline constexpr bool kRecordInOneRegister = true;
 #else
 inline constexpr bool kRecordInOneRegister = false;
 #endif
-using RecordMask = std::int64_t __attribute__((vector_size(32)));  // -1: lane selected, 0: not
 
 inline Record loadRecord(const double* p) {
   Record r;

@@ -1,14 +1,14 @@
 // The pair forces of a block of particles summed in one flat pass over the
 // block's slots (a segmented sum), instead of one short loop per particle:
-// rows of 0 to 6 slots end where the branch predictor cannot learn, and each
-// of those exits cost more than the row's additions. The running sum carries
+// rows of 0 to 6 slots end at random, and once a core holds more particles
+// than its branch predictor can learn the exits of (particle_update.h), each
+// exit costs more than the row's additions. The running sum carries
 // on while consecutive slots belong to the same particle and restarts from
 // the particle's starting value when they do not, by a select, not a branch.
 // Each particle's sum runs in the order of SlotView::accumulate (own slots,
 // then partner slots, each ascending), so its bits are the same.
 #pragma once
 
-#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 
