@@ -60,8 +60,9 @@ struct ParticleKernelView {
 // have 0 to 6 slots, and their loop exits are random, but the same at every
 // step until the force list changes: a Zen 5 learns the exits of about 8k
 // particles per core (the cyclic case of 12k spheres on 2 threads was 8 %
-// faster row by row, on 1 thread 7 % slower; the race's 15k on 2 threads
-// faster row by row, its 30k slower). Beyond that the segmented sum wins.
+// faster row by row; on 1 thread, 12k a core, 12 % slower, 40.2 s against
+// 35.3 s; the race's 15k on 2 threads faster row by row, its 30k slower).
+// Beyond that the segmented sum wins.
 // Both give the same bits, so the choice never changes a result.
 inline constexpr std::size_t kRowGatherParticlesPerThread = 8192;
 
