@@ -11,6 +11,10 @@ set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
 option(DEM_NATIVE "Tune for the build machine (-march=native); OFF gives a portable x86-64 build" ON)
+# The native build's widest vectors. 512: a Zen 5 runs 512-bit vectors at full
+# width and the step got 5-10 % faster with them (docs/performance.md); on CPUs
+# without AVX-512 the flag changes nothing.
+set(DEM_VECTOR_WIDTH 512 CACHE STRING "Widest vectors the native build prefers, bits (256 or 512)")
 option(DEM_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(DEM_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(DEM_BUILD_BENCH "Build the Google Benchmark suite" ON)
@@ -40,7 +44,7 @@ target_compile_options(dem_flags INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wn
 # kernels across contacts, which is the vectorisation that pays.
 target_compile_definitions(dem_flags INTERFACE EIGEN_DONT_VECTORIZE)
 if(DEM_NATIVE)
-  target_compile_options(dem_flags INTERFACE -march=native -mprefer-vector-width=256)
+  target_compile_options(dem_flags INTERFACE -march=native -mprefer-vector-width=${DEM_VECTOR_WIDTH})
 endif()
 if(DEM_SANITIZE)
   target_compile_options(dem_flags INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
