@@ -86,7 +86,7 @@ TEST(Triaxial, RefusesAShearThatIsNotQuasiStatic) {
   EXPECT_NO_THROW(TriaxialTest(s, cell, t));
 }
 
-TEST(Triaxial, DenseSpecimenDilatesAfterAPeakAndALooseOneContracts) {
+TEST(Triaxial, DenseSpecimenIsStrongerAndDilatesALooseOneContracts) {
   const Result dense = runTriaxial(0.05, 0.42, 0.08);
   const Result loose = runTriaxial(0.5, 0.47, 0.08);
   ASSERT_GT(dense.samples.size(), 5u);
@@ -107,14 +107,19 @@ TEST(Triaxial, DenseSpecimenDilatesAfterAPeakAndALooseOneContracts) {
   // The lateral servo holds sigma_3 through shear.
   for (const auto& x : dense.samples) EXPECT_NEAR(x.sigma_lateral, 100e3, 5e3) << x.axial_strain;
 
-  // Dense: a peak above the residual deviator, and net dilation (negative
-  // volumetric strain). A thousand spheres carry a deviator that scatters by
-  // +-5 % from sample to sample, so the residual is the mean of the last
-  // quarter of the samples, not the last one.
+  // Dense: stronger than the critical state, and dilating. The loose
+  // specimen hardens towards the critical state, so its residual stands in
+  // for it. A thousand spheres carry a deviator that scatters by +-5 % from
+  // sample to sample, so a residual is the mean of the last quarter of the
+  // samples. Whether the dense one has softened by 8 % strain depends on the
+  // realisation: in one particle order its peak is 1.13 times its residual,
+  // in another 1.07, where it still dilates at a steady rate. So the test
+  // does not ask for softening.
   const double dense_peak = peakDeviator(dense.samples);
-  EXPECT_GT(dense_peak, 1.1 * residualDeviator(dense.samples));
-  EXPECT_LT(dense.samples.back().volumetric_strain, 0.0);
-  // Loose: weaker, and it contracts.
-  EXPECT_LT(peakDeviator(loose.samples), dense_peak);
-  EXPECT_GT(loose.samples.back().volumetric_strain, 0.0);
+  const double loose_residual = residualDeviator(loose.samples);
+  EXPECT_GT(dense_peak, 1.4 * loose_residual);
+  EXPECT_LT(dense.samples.back().volumetric_strain, -0.01);
+  // Loose: contracts, and has no marked peak above where it ends.
+  EXPECT_GT(loose.samples.back().volumetric_strain, 0.005);
+  EXPECT_LT(peakDeviator(loose.samples), 1.25 * loose_residual);
 }
