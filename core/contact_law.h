@@ -70,15 +70,16 @@ class LinearSpringCoulomb {
   }
 
   const LinearSpringParams& params() const { return p_; }
+  bool hasConstantStiffness() const { return p_.stiffness_mode == LinearSpringParams::StiffnessMode::Constant; }
 
   // Contact normal stiffness between two balls, N/m.
   [[gnu::always_inline]] double pairNormalStiffness(double ri, double rj) const {
-    if (p_.stiffness_mode == LinearSpringParams::StiffnessMode::Constant) return p_.constant_normal_stiffness;
+    if (hasConstantStiffness()) return p_.constant_normal_stiffness;
     return 4.0 * p_.modulus * ri * rj / (ri + rj);
   }
   // Contact normal stiffness between a ball and a wall of stiffness kw, N/m.
   double wallNormalStiffness(double ri, double kw) const {
-    if (p_.stiffness_mode == LinearSpringParams::StiffnessMode::Constant) return kw;
+    if (hasConstantStiffness()) return kw;
     const double kb = 4.0 * p_.modulus * ri;
     return kb * kw / (kb + kw);
   }

@@ -112,8 +112,8 @@ void unpackPairs(const PairKernelView<kHistory>& v, const std::int32_t* first, c
 }
 
 template <class Law>
-void pairBlock(const Law law, const PairKernelView<Law::kHistorySize> v, double dt, std::size_t begin,
-               std::size_t end) {
+[[gnu::always_inline]] inline void pairChunks(const Law& law, const PairKernelView<Law::kHistorySize>& v, double dt,
+                                              std::size_t begin, std::size_t end) {
   static_assert(Law::kHistorySize == 3, "the pair kernel unpacks three history columns");
   // History columns as separate locals (an array of pointers blocks vectorisation).
   double *h0 = v.hist[0], *h1 = v.hist[1], *h2 = v.hist[2];
@@ -152,6 +152,22 @@ void pairBlock(const Law law, const PairKernelView<Law::kHistorySize> v, double 
       out[k].arm[2] = a.z();
     }
   }
+}
+
+template <class Law>
+void pairBlock(const Law law, const PairKernelView<Law::kHistorySize> v, double dt, std::size_t begin,
+               std::size_t end) {
+  // A law whose stiffness is one constant gets a loop of its own, in which the
+  // compiler knows it: the stiffness from the radii (a division per pair, on
+  // the same unit as the loop's square roots) is then not computed and thrown
+  // away by a select.
+  if constexpr (requires { law.hasConstantStiffness(); }) {
+    if (law.hasConstantStiffness()) {
+      pairChunks(law, v, dt, begin, end);
+      return;
+    }
+  }
+  pairChunks(law, v, dt, begin, end);
 }
 
 }  // namespace detail
