@@ -109,7 +109,8 @@ void wallEntryInputs(std::span<const Wall> walls, WallContactList& wc, std::size
   WallGap single;
   std::span<WallGap> gaps(&single, 1);
   if (row.size() == 1) {
-    single = wallGap(walls[static_cast<std::size_t>(row[0])], xi, ri, 0.0);
+    const Wall& wall = walls[static_cast<std::size_t>(row[0])];
+    single = wall.shape == WallShape::Plane ? planeGap(wall, xi, 0.0) : wallGap(wall, xi, ri, 0.0);
   } else {
     static thread_local std::vector<WallGap> several;
     several.resize(std::max(several.size(), row.size()));

@@ -74,22 +74,9 @@ void Wall::advance(double dt) {
 }
 
 WallGap wallGap(const Wall& wall, const Eigen::Vector3d& centre, double radius, double reach) {
+  if (wall.shape == WallShape::Plane) return planeGap(wall, centre, reach);
   WallGap gap;
   gap.surface_velocity = wall.velocity;
-  if (wall.shape == WallShape::Plane) {
-    const Eigen::Vector3d rel = centre - wall.origin;
-    gap.distance = rel.dot(wall.normal);
-    gap.normal = -wall.normal;
-    if (wall.bound == PlaneBound::Disc) {
-      const Eigen::Vector3d in_plane = rel - gap.distance * wall.normal;
-      if (in_plane.norm() > wall.disc_radius + reach) return gap;
-    } else if (wall.bound == PlaneBound::Rectangle) {
-      if (std::abs(rel.dot(wall.u_axis)) > wall.half_u + reach || std::abs(rel.dot(wall.v_axis)) > wall.half_v + reach)
-        return gap;
-    }
-    gap.applies = true;
-    return gap;
-  }
   // Inside of a vertical band: its face beside it, its rim above or below.
   if (centre.z() < wall.z_min - radius - reach || centre.z() > wall.z_max + radius + reach) return gap;
   const double dx = centre.x() - wall.origin.x();

@@ -7,6 +7,7 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cmath>
 #include <span>
 #include <string>
 #include <vector>
@@ -91,6 +92,26 @@ struct WallGap {
 // The wall on its own: a sphere of `radius` at `centre`, counted within the
 // wall's extent when it could come within `reach` of touching (0 for contact).
 WallGap wallGap(const Wall& wall, const Eigen::Vector3d& centre, double radius, double reach);
+
+// wallGap of a plane. Inline: the particle pass calls it for most wall
+// contacts, and a call returning the gap through memory cost more than the
+// arithmetic.
+inline WallGap planeGap(const Wall& wall, const Eigen::Vector3d& centre, double reach) {
+  WallGap gap;
+  gap.surface_velocity = wall.velocity;
+  const Eigen::Vector3d rel = centre - wall.origin;
+  gap.distance = rel.dot(wall.normal);
+  gap.normal = -wall.normal;
+  if (wall.bound == PlaneBound::Disc) {
+    const Eigen::Vector3d in_plane = rel - gap.distance * wall.normal;
+    if (in_plane.norm() > wall.disc_radius + reach) return gap;
+  } else if (wall.bound == PlaneBound::Rectangle) {
+    if (std::abs(rel.dot(wall.u_axis)) > wall.half_u + reach || std::abs(rel.dot(wall.v_axis)) > wall.half_v + reach)
+      return gap;
+  }
+  gap.applies = true;
+  return gap;
+}
 
 // The contact wall w makes with the sphere: wallGap, except that a ring of a
 // stack does not apply when another ring of the stack among `candidates` (the
