@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdint>
+#include <vector>
 
 namespace dem {
 
@@ -76,14 +78,21 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
     return dx * dx + dy * dy + dz * dz < reach * reach;
   };
 
-  // Pass 1: count each row's close candidates. Pass 2: copy them, in order.
+  // Pass 1: which candidates are close, and how many in each row. Pass 2:
+  // copy them, in order. The verdicts are kept between the passes: each reads
+  // a partner's position from wherever it lies in memory.
+  const std::size_t candidate_count = candidates.size();
+  std::vector<std::uint8_t> is_close(candidate_count);
   out.row_start.assign(n + 1, 0);
 #pragma omp parallel for schedule(static)
   for (std::ptrdiff_t i = 0; i < nn; ++i) {
     std::int32_t count = 0;
     for (std::int32_t k = candidates.row_start[static_cast<std::size_t>(i)];
-         k < candidates.row_start[static_cast<std::size_t>(i) + 1]; ++k)
-      count += close(static_cast<std::size_t>(i), static_cast<std::size_t>(k)) ? 1 : 0;
+         k < candidates.row_start[static_cast<std::size_t>(i) + 1]; ++k) {
+      const bool c = close(static_cast<std::size_t>(i), static_cast<std::size_t>(k));
+      is_close[static_cast<std::size_t>(k)] = c;
+      count += c ? 1 : 0;
+    }
     out.row_start[static_cast<std::size_t>(i) + 1] = count;
   }
   for (std::size_t i = 0; i < n; ++i) out.row_start[i + 1] += out.row_start[i];
@@ -95,7 +104,7 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
     std::size_t slot = static_cast<std::size_t>(out.row_start[static_cast<std::size_t>(i)]);
     for (std::int32_t k = candidates.row_start[static_cast<std::size_t>(i)];
          k < candidates.row_start[static_cast<std::size_t>(i) + 1]; ++k) {
-      if (!close(static_cast<std::size_t>(i), static_cast<std::size_t>(k))) continue;
+      if (!is_close[static_cast<std::size_t>(k)]) continue;
       out.first[slot] = static_cast<std::int32_t>(i);
       out.second[slot++] = candidates.second[static_cast<std::size_t>(k)];
     }
@@ -108,7 +117,32 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
   out.result.assign(pairs, PairResult{});
   out.history.assign(static_cast<std::size_t>(history_size), AlignedVector<double>(pairs, 0.0));
   const bool has_past = previous.size() > 0 && static_cast<int>(previous.history.size()) == history_size;
-  if (has_past) {
+  const bool carries_force = previous.result.size() == previous.size();
+  const auto carry = [&](std::size_t k, std::size_t old_slot, double sign) {
+    for (int h = 0; h < history_size; ++h)
+      out.history[static_cast<std::size_t>(h)][k] = sign * previous.history[static_cast<std::size_t>(h)][old_slot];
+    if (!carries_force) return;
+    const PairResult& was = previous.result[old_slot];
+    PairResult& now = out.result[k];
+    for (int c = 0; c < 3; ++c) {
+      now.force[c] = sign * was.force[c];
+      now.arm[c] = was.arm[c];
+    }
+  };
+  if (has_past && new_to_old.empty() && previous.row_start.size() == n + 1) {
+    // The same particle order (a refresh): old and new rows are both
+    // ascending in the second member, so one merge per row finds the slots.
+#pragma omp parallel for schedule(static)
+    for (std::ptrdiff_t i = 0; i < nn; ++i) {
+      std::size_t old_slot = static_cast<std::size_t>(previous.row_start[static_cast<std::size_t>(i)]);
+      const std::size_t old_end = static_cast<std::size_t>(previous.row_start[static_cast<std::size_t>(i) + 1]);
+      for (std::size_t k = static_cast<std::size_t>(out.row_start[static_cast<std::size_t>(i)]);
+           k < static_cast<std::size_t>(out.row_start[static_cast<std::size_t>(i) + 1]); ++k) {
+        while (old_slot < old_end && previous.second[old_slot] < out.second[k]) ++old_slot;
+        if (old_slot < old_end && previous.second[old_slot] == out.second[k]) carry(k, old_slot, 1.0);
+      }
+    }
+  } else if (has_past) {
     const std::ptrdiff_t np = static_cast<std::ptrdiff_t>(pairs);
 #pragma omp parallel for schedule(static)
     for (std::ptrdiff_t k = 0; k < np; ++k) {
@@ -119,18 +153,7 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
       if (oa < 0 || ob < 0) continue;
       const std::int32_t old_slot = findSlot(previous, std::min(oa, ob), std::max(oa, ob));
       if (old_slot < 0) continue;
-      const double sign = oa < ob ? 1.0 : -1.0;
-      for (int h = 0; h < history_size; ++h)
-        out.history[static_cast<std::size_t>(h)][static_cast<std::size_t>(k)] =
-            sign * previous.history[static_cast<std::size_t>(h)][static_cast<std::size_t>(old_slot)];
-      if (previous.result.size() == previous.size()) {
-        const PairResult& was = previous.result[static_cast<std::size_t>(old_slot)];
-        PairResult& now = out.result[static_cast<std::size_t>(k)];
-        for (int c = 0; c < 3; ++c) {
-          now.force[c] = sign * was.force[c];
-          now.arm[c] = was.arm[c];
-        }
-      }
+      carry(static_cast<std::size_t>(k), static_cast<std::size_t>(old_slot), oa < ob ? 1.0 : -1.0);
     }
   }
 
