@@ -96,6 +96,15 @@ void ParticleStore::applyMassScale(double mass_scale) {
   }
 }
 
+void ParticleStore::scaleMotion(double factor) {
+  const std::size_t n = size();
+  for (std::size_t i = 0; i < n; ++i)
+    for (int c = 0; c < 3; ++c) {
+      velocity_[kRecordWidth * i + static_cast<std::size_t>(c)] *= factor;
+      spin_[kRecordWidth * i + static_cast<std::size_t>(c)] *= factor;
+    }
+}
+
 namespace {
 template <class Vec>
 void shrinkIfSlack(Vec& column) {

@@ -54,6 +54,8 @@ class ParticleStore {
 
   // Rewrites the inverse mass and inertia for a density (mass) scaling factor.
   void applyMassScale(double mass_scale);
+  // Multiplies every velocity and spin by `factor`.
+  void scaleMotion(double factor);
 
   // Component `component` of a real-valued field, i.e. one column of the schema.
   std::vector<double> copyColumn(ParticleField f, int component = 0) const;

@@ -71,8 +71,10 @@ void System::setLaw(ContactLaw law) {
 
 void System::setMassScale(double scale) {
   if (!(scale >= 1.0)) throw std::invalid_argument("mass scale must be >= 1");
+  const double kept = params_.mass_scale / scale;
   params_.mass_scale = scale;
   particles_.applyMassScale(scale);
+  if (kept != 1.0) particles_.scaleMotion(kept);
   revalidateTimeStep();
 }
 

@@ -80,6 +80,12 @@ class System {
   // with k summed over the particle's contacts (an equal sphere when it has none).
   double criticalTimeStep() const;
 
+  // Density scaling of every particle's mass and inertia. Velocities and
+  // spins scale by old / new, so momentum is kept and no kinetic energy is
+  // added: with the same velocities a raise by 7e5 (a case's automatic
+  // scaling at the start of consolidation) made the spins left from
+  // generation 7e5 times as energetic as they were, enough to blow the
+  // packing apart where they rubbed.
   void setMassScale(double scale);
   double massScale() const { return params_.mass_scale; }
   void setLocalDamping(double alpha) { motion_.local_damping = params_.local_damping = alpha; }

@@ -146,6 +146,15 @@ SpecimenReport growSpecimen(System& system, const Region& container, const Growt
     steps += 200;
     if (unbalancedForceRatio(system) < p.settle_unbalanced_ratio) break;
   }
+  // Growth is a numerical device: what motion it leaves is not the
+  // specimen's. Spins above all: a sphere spun by a rough cap while the
+  // spheres grew frictionless keeps its spin (local damping acts only against
+  // a torque), and the consolidation's friction would turn it into motion.
+  ParticleStore& particles = system.particles();
+  for (std::size_t i = 0; i < particles.size(); ++i) {
+    particles.setVelocity(i, Eigen::Vector3d::Zero());
+    particles.setAngularVelocity(i, Eigen::Vector3d::Zero());
+  }
   SpecimenReport report = describeSpecimen(system, container);
   report.steps = steps;
   return report;

@@ -81,12 +81,35 @@ TEST(Measurements, PorosityCountsTheInsideOfCutSpheres) {
   EXPECT_NEAR((1.0 - porosity(s, cyl)) * cyl.volume(), 1.5 * v, 0.01 * v);
 }
 
-TEST(Measurements, KineticEnergyUsesScaledMassesAndSpin) {
+// A raise of the mass scale keeps each particle's momentum and angular
+// momentum: its velocity and spin fall by the ratio, and no kinetic energy
+// is added. With the velocities kept, the 7e5-fold raise at the start of a
+// case's consolidation made the spins left from generation 7e5 times as
+// energetic, and the packing blew apart where they rubbed.
+TEST(Measurements, RaisingTheMassScaleKeepsMomentumAndAddsNoEnergy) {
   System s = makeSystem(sandLaw());
   const double r = 1e-4;
   s.addParticle({Eigen::Vector3d::Zero(), r, kDensity, Eigen::Vector3d(0.3, 0, 0.4)});
   s.particles().setAngularVelocity(0, Eigen::Vector3d(0, 10, 0));
+  const double m = sphereMass(r, kDensity);
+  const double before = kineticEnergy(s);
   s.setMassScale(4.0);
+  const Eigen::Vector3d v = s.particles().velocity(0), w = s.particles().angularVelocity(0);
+  EXPECT_NEAR((4.0 * m * v - m * Eigen::Vector3d(0.3, 0, 0.4)).norm(), 0.0, 1e-12 * m);
+  EXPECT_NEAR((w - Eigen::Vector3d(0, 2.5, 0)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(kineticEnergy(s), before / 4.0, 1e-12 * before);
+  // Back down: the velocities rise again, and the energy with them.
+  s.setMassScale(1.0);
+  EXPECT_NEAR((s.particles().velocity(0) - Eigen::Vector3d(0.3, 0, 0.4)).norm(), 0.0, 1e-12);
+  EXPECT_NEAR(kineticEnergy(s), before, 1e-12 * before);
+}
+
+TEST(Measurements, KineticEnergyUsesScaledMassesAndSpin) {
+  System s = makeSystem(sandLaw());
+  s.setMassScale(4.0);
+  const double r = 1e-4;
+  s.addParticle({Eigen::Vector3d::Zero(), r, kDensity, Eigen::Vector3d(0.3, 0, 0.4)});
+  s.particles().setAngularVelocity(0, Eigen::Vector3d(0, 10, 0));
   const double m = 4.0 * sphereMass(r, kDensity);
   const double expected = 0.5 * m * 0.25 + 0.5 * 0.4 * m * r * r * 100.0;
   EXPECT_NEAR(kineticEnergy(s), expected, 1e-12 * expected);

@@ -77,12 +77,17 @@ TEST(Specimen, RadiusExpansionMeetsTheTargetPorosity) {
   EXPECT_NEAR(report.fabric.trace(), 1.0, 1e-12);
   // Grown in a cylinder: no direction of the horizontal plane is preferred.
   EXPECT_NEAR(report.fabric(0, 0), report.fabric(1, 1), 0.05);
-  // Every sphere stayed inside the cell.
+  // Every sphere stayed inside the cell, and the specimen is handed over at
+  // rest: what motion growth leaves (spins from the rough walls above all,
+  // which local damping never takes from a sphere without a torque) is not
+  // the specimen's.
   const ParticleStore& p = s.particles();
   for (std::size_t i = 0; i < p.size(); ++i) {
     EXPECT_LT(std::hypot(p.pos(0)[i], p.pos(1)[i]), 1.5e-3);
     EXPECT_GT(p.pos(2)[i], 0.0);
     EXPECT_LT(p.pos(2)[i], 3.0e-3);
+    EXPECT_EQ(p.velocity(i), Eigen::Vector3d::Zero()) << i;
+    EXPECT_EQ(p.angularVelocity(i), Eigen::Vector3d::Zero()) << i;
   }
 }
 
