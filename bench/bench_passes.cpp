@@ -1,6 +1,8 @@
 // The passes of a step, one at a time, on a packing that has been running for
 // a few steps: neighbour rebuild, pair forces, the per-particle pass with and
-// without its wall contacts (the difference is what the walls cost).
+// without its wall contacts (the difference is what the walls cost); the
+// pair and particle passes also over the size sweep's packings, to show which
+// pass leaves the cache first.
 #include <string>
 #include <variant>
 
@@ -14,9 +16,9 @@ namespace {
 
 constexpr int kWarmupSteps = 10;
 
-void rebuildBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads) {
+void rebuildBenchmark(benchmark::State& state, const Packing& packing, std::int64_t threads) {
   useThreads(threads);
-  System system = warmedUpSystem(benchPacking(n), kWarmupSteps);
+  System system = warmedUpSystem(packing, kWarmupSteps);
   const double loop_s = timedLoop(state, [&] {
     system.invalidateNeighbours();
     system.updateNeighbours();
@@ -26,9 +28,9 @@ void rebuildBenchmark(benchmark::State& state, std::int64_t n, std::int64_t thre
   state.counters["pairs"] = static_cast<double>(system.pairs().size());
 }
 
-void pairPassBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads) {
+void pairPassBenchmark(benchmark::State& state, const Packing& packing, std::int64_t threads) {
   useThreads(threads);
-  System system = warmedUpSystem(benchPacking(n), kWarmupSteps);
+  System system = warmedUpSystem(packing, kWarmupSteps);
   const double dt = system.timeStep();
   const double loop_s = std::visit(
       [&](const auto& law) {
@@ -45,9 +47,9 @@ void pairPassBenchmark(benchmark::State& state, std::int64_t n, std::int64_t thr
 // The particle pass moves particles under frozen pair forces; over the few
 // thousand passes timed they drift by much less than a radius, which changes
 // what is computed but not how much.
-void particlePassBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads, bool with_walls) {
+void particlePassBenchmark(benchmark::State& state, const Packing& packing, std::int64_t threads, bool with_walls) {
   useThreads(threads);
-  System system = warmedUpSystem(benchPacking(n), kWarmupSteps);
+  System system = warmedUpSystem(packing, kWarmupSteps);
   ParticleStore& p = system.particles();
   MotionParams motion;
   motion.dt = system.timeStep();
@@ -68,27 +70,39 @@ void particlePassBenchmark(benchmark::State& state, std::int64_t n, std::int64_t
   state.counters["wall_contacts"] = static_cast<double>(wall_contacts.size());
 }
 
-void registerFamily(const std::string& name, double cost_in_steps,
-                    void (*fn)(benchmark::State&, std::int64_t, std::int64_t)) {
-  for (std::int64_t n : {15000, 30000})
+using PassBenchmark = void (*)(benchmark::State&, const Packing&, std::int64_t);
+
+// One benchmark per size and thread count; packing_of(n) gives the packing of size n.
+template <class Sizes>
+void registerFamily(const std::string& name, double cost_in_steps, PassBenchmark fn, const Sizes& sizes,
+                    const Packing& (*packing_of)(std::int64_t)) {
+  for (std::int64_t n : sizes)
     for (std::int64_t threads : {1, 2})
-      benchmark::RegisterBenchmark((name + "/N:" + std::to_string(n) + "/omp:" + std::to_string(threads)).c_str(), fn,
-                                   n, threads)
-          ->Iterations(iterationsFor(static_cast<double>(n), cost_in_steps))
+      benchmark::RegisterBenchmark((name + "/N:" + std::to_string(n) + "/omp:" + std::to_string(threads)).c_str(),
+                                   [fn, n, threads, packing_of](benchmark::State& s) { fn(s, packing_of(n), threads); })
+          ->Iterations(iterationsFor(static_cast<double>(n), cost_in_steps, 10))
           ->UseRealTime()
           ->Unit(benchmark::kMillisecond);
+}
+
+void particlePassWithWalls(benchmark::State& s, const Packing& p, std::int64_t t) {
+  particlePassBenchmark(s, p, t, true);
+}
+void particlePassNoWalls(benchmark::State& s, const Packing& p, std::int64_t t) {
+  particlePassBenchmark(s, p, t, false);
 }
 
 }  // namespace
 
 void registerPassBenchmarks() {
   // Cost guesses relative to a full step, to keep each run near the budget.
-  registerFamily("rebuild", 10.0, rebuildBenchmark);
-  registerFamily("pair_pass", 0.7, pairPassBenchmark);
-  registerFamily("particle_pass", 0.3,
-                 [](benchmark::State& s, std::int64_t n, std::int64_t t) { particlePassBenchmark(s, n, t, true); });
-  registerFamily("particle_pass_no_walls", 0.3,
-                 [](benchmark::State& s, std::int64_t n, std::int64_t t) { particlePassBenchmark(s, n, t, false); });
+  constexpr std::int64_t kRaceSizes[] = {15000, 30000};
+  registerFamily("rebuild", 10.0, rebuildBenchmark, kRaceSizes, benchPacking);
+  registerFamily("pair_pass", 0.7, pairPassBenchmark, kRaceSizes, benchPacking);
+  registerFamily("particle_pass", 0.3, particlePassWithWalls, kRaceSizes, benchPacking);
+  registerFamily("particle_pass_no_walls", 0.3, particlePassNoWalls, kRaceSizes, benchPacking);
+  registerFamily("sweep_pair_pass", 0.7, pairPassBenchmark, kSweepSizes, sweepPacking);
+  registerFamily("sweep_particle_pass", 0.3, particlePassWithWalls, kSweepSizes, sweepPacking);
 }
 
 }  // namespace dem::bench

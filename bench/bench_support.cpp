@@ -8,6 +8,7 @@
 #include <mutex>
 
 #include "bench_case.h"
+#include "tiled_packing.h"
 
 #ifndef DEM_BENCH_PACKINGS
 #define DEM_BENCH_PACKINGS "bench/packings"
@@ -26,6 +27,15 @@ const Packing& benchPacking(std::int64_t n) {
   const std::lock_guard<std::mutex> lock(mutex);
   auto& slot = cache[n];
   if (!slot) slot = std::make_unique<Packing>(readPackingFile(packingPath(n)));
+  return *slot;
+}
+
+const Packing& sweepPacking(std::int64_t n) {
+  static std::mutex mutex;
+  static std::map<std::int64_t, std::unique_ptr<Packing>> cache;
+  const std::lock_guard<std::mutex> lock(mutex);
+  auto& slot = cache[n];
+  if (!slot) slot = std::make_unique<Packing>(tiledPacking(benchPacking(30000), static_cast<std::size_t>(n)));
   return *slot;
 }
 

@@ -17,6 +17,10 @@ namespace dem::bench {
 std::string packingPath(std::int64_t n);
 // Each packing is read once per process.
 const Packing& benchPacking(std::int64_t n);
+// About n spheres tiled from the 30k packing (the size sweep's), made once per process.
+const Packing& sweepPacking(std::int64_t n);
+// The sizes of the sweep, 2k to 1M.
+inline constexpr std::int64_t kSweepSizes[] = {2000, 8000, 32000, 128000, 512000, 1000000};
 
 // Sets the OpenMP thread count; Google Benchmark's own threads stay at 1.
 void useThreads(std::int64_t threads);

@@ -1,25 +1,12 @@
 // Full steps from 2k to 1M spheres, on packings tiled from the 30k one: where
 // the step stops fitting in cache, and how two threads scale with size.
-#include <map>
-#include <memory>
-#include <mutex>
 #include <string>
 
 #include "bench_registry.h"
 #include "bench_support.h"
-#include "tiled_packing.h"
 
 namespace dem::bench {
 namespace {
-
-const Packing& sweepPacking(std::int64_t target) {
-  static std::mutex mutex;
-  static std::map<std::int64_t, std::unique_ptr<Packing>> cache;
-  const std::lock_guard<std::mutex> lock(mutex);
-  auto& slot = cache[target];
-  if (!slot) slot = std::make_unique<Packing>(tiledPacking(benchPacking(30000), static_cast<std::size_t>(target)));
-  return *slot;
-}
 
 void sweepBenchmark(benchmark::State& state, std::int64_t target, std::int64_t threads) {
   useThreads(threads);
@@ -32,7 +19,7 @@ void sweepBenchmark(benchmark::State& state, std::int64_t target, std::int64_t t
 }  // namespace
 
 void registerSweepBenchmarks() {
-  for (std::int64_t n : {2000, 8000, 32000, 128000, 512000, 1000000})
+  for (std::int64_t n : kSweepSizes)
     for (std::int64_t threads : {1, 2})
       benchmark::RegisterBenchmark(("sweep/N:" + std::to_string(n) + "/omp:" + std::to_string(threads)).c_str(),
                                    sweepBenchmark, n, threads)
