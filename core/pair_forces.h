@@ -121,6 +121,13 @@ template <class Law>
   PairInputs in;
   for (std::size_t chunk = begin; chunk < end; chunk += kPairChunk) {
     const std::size_t n = std::min(kPairChunk, end - chunk);
+    // The next chunk's second members: far along the curve for a few pairs in
+    // a hundred, whose records then come from memory, not from cache.
+    const std::size_t next_end = std::min(end, chunk + n + kPairChunk);
+    for (std::size_t q = chunk + n; q < next_end; ++q) {
+      const std::size_t j = static_cast<std::size_t>(v.second[q]) * kRecordWidth;
+      __builtin_prefetch(v.pos + j), __builtin_prefetch(v.vel + j), __builtin_prefetch(v.spin + j);
+    }
     unpackPairs(v, v.first + chunk, v.second + chunk, n, in);
 #pragma GCC ivdep
     for (std::size_t m = 0; m < n; ++m) {

@@ -53,6 +53,7 @@ struct ParticleKernelView {
   const float *ox, *oy, *oz;
   const std::uint32_t* flags;
   SlotView slots;
+  std::size_t count;         // particles
   bool segmented_slot_sums;  // sum the slots with sumSlotsOfBlock, not row by row (rowsOrSegments)
 };
 
@@ -200,6 +201,17 @@ inline double advanceParticles(const MotionParams& motion, const ParticleKernelV
   return max_d2;
 }
 
+// Asks for the partner slots of particles [begin, end) ahead of their gather:
+// those slots lie in the rows of their partners, which for a few particles in
+// a hundred are far along the curve, and so in memory rather than in cache.
+inline void prefetchPartnerSlots(const SlotView& v, std::size_t begin, std::size_t end) {
+  for (std::int32_t q = v.partner_start[begin]; q < v.partner_start[end]; ++q) {
+    const std::int32_t k = v.partner_slot[q];
+    const char* slot = reinterpret_cast<const char*>(v.slot + k);
+    __builtin_prefetch(slot), __builtin_prefetch(slot + sizeof(PairResult) - 1), __builtin_prefetch(v.second + k);
+  }
+}
+
 // One block of particles; returns its largest squared displacement since the build.
 template <class Law>
 double particleBlock(const Law& law, const MotionParams motion, std::span<const Wall> walls, WallContactList& wc,
@@ -208,6 +220,7 @@ double particleBlock(const Law& law, const MotionParams motion, std::span<const 
   double max_d2 = 0.0;
   for (std::size_t b = begin; b < end; b += kChunkSize) {
     const std::size_t e = std::min(end, b + kChunkSize);
+    prefetchPartnerSlots(v.slots, e, std::min(v.count, e + kChunkSize));
     gatherForces(law, motion, walls, wc, v, b, e, forces);
     max_d2 = std::max(max_d2, advanceParticles(motion, v, forces, b, e));
   }
@@ -231,6 +244,7 @@ double updateParticles(const Law& law, const MotionParams& motion, std::span<con
   v.oz = built_at.refresh_offset[2].data();
   v.flags = p.flags();
   v.slots = pairs.slots();
+  v.count = p.size();
   v.segmented_slot_sums = detail::segmentedSlotSums(p.size(), omp_get_max_threads());
   const auto block = [&](std::size_t begin, std::size_t end) {
     return detail::particleBlock(law, motion, walls, wall_contacts, v, begin, end);
