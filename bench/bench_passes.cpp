@@ -16,6 +16,15 @@ namespace {
 
 constexpr int kWarmupSteps = 10;
 
+// Share of listed pairs whose members lie more than `distance` particles apart in
+// storage order: their second member's record is far from the first's, so at large
+// N it comes from memory rather than from the cache the first member's row warmed.
+double farPairShare(const PairList& pairs, std::int32_t distance) {
+  std::size_t far = 0;
+  for (std::size_t k = 0; k < pairs.size(); ++k) far += pairs.second[k] - pairs.first[k] > distance;
+  return pairs.size() > 0 ? static_cast<double>(far) / static_cast<double>(pairs.size()) : 0.0;
+}
+
 void rebuildBenchmark(benchmark::State& state, const Packing& packing, std::int64_t threads) {
   useThreads(threads);
   System system = warmedUpSystem(packing, kWarmupSteps);
@@ -42,6 +51,8 @@ void pairPassBenchmark(benchmark::State& state, const Packing& packing, std::int
   state.counters["candidates"] = static_cast<double>(system.candidates().size());
   state.counters["pairs"] = static_cast<double>(system.pairs().size());  // the force list, what is evaluated
   state.counters["ns_per_pair"] = pair_evaluations > 0.0 ? 1e9 * loop_s / pair_evaluations : 0.0;
+  state.counters["far_pairs_4k"] = farPairShare(system.pairs(), 4096);
+  state.counters["far_pairs_32k"] = farPairShare(system.pairs(), 32768);
 }
 
 // The particle pass moves particles under frozen pair forces; over the few
