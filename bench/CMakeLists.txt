@@ -3,6 +3,7 @@ find_package(benchmark REQUIRED)
 
 add_executable(dem_bench
   bench_apparatus.cpp
+  bench_machine.cpp
   bench_main.cpp
   bench_passes.cpp
   bench_step.cpp

@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   dem::bench::registerPassBenchmarks();
   dem::bench::registerSweepBenchmarks();
   dem::bench::registerApparatusBenchmarks();
+  dem::bench::registerMachineBenchmarks();
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   return 0;

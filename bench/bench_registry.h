@@ -16,5 +16,6 @@ void registerStepBenchmarks();
 void registerPassBenchmarks();
 void registerSweepBenchmarks();
 void registerApparatusBenchmarks();
+void registerMachineBenchmarks();
 
 }  // namespace dem::bench
