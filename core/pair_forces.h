@@ -161,6 +161,16 @@ template <class Law>
   }
 }
 
+template <int kHistory>
+PairKernelView<kHistory> pairKernelView(const ParticleStore& p, PairList& list) {
+  PairKernelView<kHistory> v{};
+  v.pos = p.positionRecords(), v.vel = p.velocityRecords(), v.spin = p.spinRecords();
+  v.first = list.first.data(), v.second = list.second.data();
+  for (int q = 0; q < kHistory; ++q) v.hist[q] = list.history[static_cast<std::size_t>(q)].data();
+  v.out = list.result.data();
+  return v;
+}
+
 template <class Law>
 void pairBlock(const Law law, const PairKernelView<Law::kHistorySize> v, double dt, std::size_t begin,
                std::size_t end) {
@@ -182,11 +192,7 @@ void pairBlock(const Law law, const PairKernelView<Law::kHistorySize> v, double 
 // `loop`, when given, splits the slots between the threads as it learnt from its last runs.
 template <class Law>
 void computePairForces(const Law& law, const ParticleStore& p, PairList& list, double dt, SteadyLoop* loop = nullptr) {
-  detail::PairKernelView<Law::kHistorySize> v{};
-  v.pos = p.positionRecords(), v.vel = p.velocityRecords(), v.spin = p.spinRecords();
-  v.first = list.first.data(), v.second = list.second.data();
-  for (int q = 0; q < Law::kHistorySize; ++q) v.hist[q] = list.history[static_cast<std::size_t>(q)].data();
-  v.out = list.result.data();
+  const auto v = detail::pairKernelView<Law::kHistorySize>(p, list);
   // Each block gets its own copy of the law: its parameters are then
   // provably unchanged by the slot writes, and its branches hoist.
   const auto block = [&law, &v, dt](std::size_t begin, std::size_t end) { detail::pairBlock(law, v, dt, begin, end); };

@@ -12,6 +12,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstddef>
+#include <utility>
 #include <vector>
 
 namespace dem {
@@ -90,6 +91,15 @@ class BlockSplit {
 struct SteadyLoop {
   BlockSplit split;
   std::vector<double> partial;
+};
+
+// The fused step's loop (fused_step.h): its split of the particle blocks, each
+// thread's runs of particles held back to after the barrier, and each
+// thread's largest displacement.
+struct FusedLoop {
+  BlockSplit split;
+  std::vector<std::vector<std::pair<std::size_t, std::size_t>>> held_back;  // [thread] -> [begin, end) runs
+  std::vector<double> max_d2;                                               // [thread], m^2
 };
 
 // Calls body(begin, end) for every block of [0, n), in parallel.

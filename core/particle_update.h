@@ -227,6 +227,20 @@ double particleBlock(const Law& law, const MotionParams motion, std::span<const 
   return max_d2;
 }
 
+inline ParticleKernelView particleKernelView(const PairList& pairs, const BuildPositions& built_at, ParticleStore& p) {
+  ParticleKernelView v{};
+  v.pos = p.positionRecords(), v.vel = p.velocityRecords(), v.spin = p.spinRecords();
+  v.mass = p.mass();
+  v.sx = built_at.search[0].data(), v.sy = built_at.search[1].data(), v.sz = built_at.search[2].data();
+  v.ox = built_at.refresh_offset[0].data(), v.oy = built_at.refresh_offset[1].data();
+  v.oz = built_at.refresh_offset[2].data();
+  v.flags = p.flags();
+  v.slots = pairs.slots();
+  v.count = p.size();
+  v.segmented_slot_sums = segmentedSlotSums(p.size(), omp_get_max_threads());
+  return v;
+}
+
 }  // namespace detail
 
 // Returns the largest squared displacement since the last build, m^2.
@@ -236,16 +250,7 @@ template <class Law>
 double updateParticles(const Law& law, const MotionParams& motion, std::span<const Wall> walls, const PairList& pairs,
                        WallContactList& wall_contacts, const BuildPositions& built_at, ParticleStore& p,
                        SteadyLoop* loop = nullptr) {
-  detail::ParticleKernelView v{};
-  v.pos = p.positionRecords(), v.vel = p.velocityRecords(), v.spin = p.spinRecords();
-  v.mass = p.mass();
-  v.sx = built_at.search[0].data(), v.sy = built_at.search[1].data(), v.sz = built_at.search[2].data();
-  v.ox = built_at.refresh_offset[0].data(), v.oy = built_at.refresh_offset[1].data();
-  v.oz = built_at.refresh_offset[2].data();
-  v.flags = p.flags();
-  v.slots = pairs.slots();
-  v.count = p.size();
-  v.segmented_slot_sums = detail::segmentedSlotSums(p.size(), omp_get_max_threads());
+  const detail::ParticleKernelView v = detail::particleKernelView(pairs, built_at, p);
   const auto block = [&](std::size_t begin, std::size_t end) {
     return detail::particleBlock(law, motion, walls, wall_contacts, v, begin, end);
   };

@@ -5,6 +5,7 @@
 #include <sstream>
 #include <unordered_set>
 
+#include "fused_step.h"
 #include "pair_forces.h"
 
 namespace dem {
@@ -214,6 +215,11 @@ void System::step() {
   updateNeighbours();
   std::visit(
       [&](const auto& law) {
+        if (fused_passes_) {
+          max_displacement2_ =
+              fusedStep(law, motion_, walls_, pairs_, wall_contacts_, built_at_, particles_, fused_loop_);
+          return;
+        }
         computePairForces(law, particles_, pairs_, motion_.dt, &pair_loop_);
         max_displacement2_ =
             updateParticles(law, motion_, walls_, pairs_, wall_contacts_, built_at_, particles_, &particle_loop_);

@@ -95,6 +95,12 @@ class System {
   void setLaw(ContactLaw law);
 
   // --- Running.
+  // The step runs its pair forces and its particle motion as two passes over
+  // all particles (the default), or fused, block by block, so that beyond the
+  // L3 the slot results stay in cache (fused_step.h; not yet faster on 2
+  // threads, see docs/performance.md). Both give the same bits.
+  void setFusedPasses(bool fused) { fused_passes_ = fused; }
+  bool fusedPasses() const { return fused_passes_; }
   void step();
   void run(std::uint64_t steps) {
     for (std::uint64_t s = 0; s < steps; ++s) step();
@@ -165,6 +171,8 @@ class System {
   // How the step's two passes split their blocks between the threads (not
   // state: a tuning learnt from the last steps, with no effect on the bits).
   SteadyLoop pair_loop_, particle_loop_;
+  FusedLoop fused_loop_;
+  bool fused_passes_ = false;  // a choice of schedule, not state: same bits either way
   double travel_before_refresh_ = 0.0;
   double auto_dt_safety_ = 0.0;  // > 0: automatic time step
   double time_ = 0.0;

@@ -27,9 +27,10 @@ static_assert(sizeof(MotionParams) == 40, "MotionParams changed: save and load t
 static_assert(sizeof(LinearSpringParams) == 56, "LinearSpringParams changed: save and load the new field below");
 static_assert(sizeof(PairList) == 168, "PairList changed: save and load the new array below");
 static_assert(sizeof(WallContactList) == 264, "WallContactList changed: save and load the new array below");
-// (pair_loop_ and particle_loop_ are not saved: a split of the work between
-// threads, learnt again in a few steps, with no effect on the results.)
-static_assert(sizeof(System) == 1336,
+// (pair_loop_, particle_loop_ and fused_loop_ are not saved: a split of the
+// work between threads, learnt again in a few steps; nor is fused_passes_, an
+// order of the work. Neither has any effect on the results.)
+static_assert(sizeof(System) == 1496,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 

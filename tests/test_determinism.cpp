@@ -24,9 +24,10 @@ struct Snapshot {
 
 // About 3400 frictional spheres in a box whose lid descends and shears, with
 // local damping (which turns any round-off difference into a sign flip).
-Snapshot runPacking(int threads) {
+Snapshot runPacking(int threads, bool fused_passes = false) {
   omp_set_num_threads(threads);
   System s = makeSystem(sandLaw(), 2e-5, 0.7);
+  s.setFusedPasses(fused_passes);
   const int per_side = 15;
   const double r = 1e-4, squeeze = 0.002;
   addSqueezedLattice(s, per_side, r, squeeze, 0.002, 0.5, 99);
@@ -69,6 +70,21 @@ TEST(Determinism, SameResultsBitForBitOn1And2And4Threads) {
     EXPECT_TRUE(bitwiseEqual(one.wall_forces, other.wall_forces)) << threads << " threads";
     EXPECT_EQ(one.contacts, other.contacts);
   }
+}
+
+// The fused step (pair forces and motion block by block, with the particles
+// along the threads' split held back to a second phase) against the two
+// passes over all particles: the same bits, whichever runs on how many threads.
+TEST(Determinism, FusedPassesGiveTheBitsOfTwoPasses) {
+  const Snapshot two_passes = runPacking(1, false);
+  ASSERT_GT(two_passes.contacts, 5000u) << "the packing should be busy with contacts";
+  for (int threads : {1, 2, 4}) {
+    const Snapshot fused = runPacking(threads, true);
+    EXPECT_TRUE(bitwiseEqual(two_passes.state, fused.state)) << threads << " threads";
+    EXPECT_TRUE(bitwiseEqual(two_passes.forces, fused.forces)) << threads << " threads";
+    EXPECT_TRUE(bitwiseEqual(two_passes.wall_forces, fused.wall_forces)) << threads << " threads";
+  }
+  EXPECT_TRUE(bitwiseEqual(two_passes.state, runPacking(2, false).state)) << "two passes, 2 threads";
 }
 
 // The step's split of blocks between threads follows the threads' speed.
