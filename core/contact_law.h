@@ -9,6 +9,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace dem {
@@ -112,17 +113,25 @@ class LinearSpringCoulomb {
     const double fn = std::max(0.0, kn * c.overlap - cn * vn);
 
     // Rotate the stored displacement into today's tangent plane, keeping its length.
+    // sqrt(a / b) is taken as sqrt(a b) / b, and below x / sqrt(y) as x sqrt(y) / y:
+    // the root and the reciprocal then run side by side, not one after the
+    // other, which shortens the pair's chain of divider work. The guards keep
+    // 1 / b finite (b below the smallest normal double means a zero displacement).
+    constexpr double kTiny = std::numeric_limits<double>::min();
     const double old_len2 = shear.squaredNorm();
     Eigen::Vector3d s = shear - shear.dot(n) * n;
     const double new_len2 = s.squaredNorm();
-    s *= new_len2 > 0.0 ? std::sqrt(old_len2 / new_len2) : 0.0;
+    const double inv_new_len2 = new_len2 >= kTiny ? 1.0 / new_len2 : 0.0;
+    s *= std::sqrt(old_len2 * new_len2) * inv_new_len2;
     s += vt * dt;
 
     Eigen::Vector3d ft = ks * s + cs * vt;
-    const double ft_len = ft.norm();
+    const double ft_len2 = ft.squaredNorm();
+    const double ft_len = std::sqrt(ft_len2);
+    const double inv_ft_len2 = ft_len2 >= kTiny ? 1.0 / ft_len2 : 0.0;
     const double limit = mu * fn;
     const bool sliding = ft_len > limit;
-    const double slip_scale = sliding ? limit / ft_len : 1.0;
+    const double slip_scale = sliding ? limit * (ft_len * inv_ft_len2) : 1.0;
     ft *= slip_scale;
     // While sliding the spring holds what the slider allows (the dashpot keeps its share).
     if constexpr (kViscous) {

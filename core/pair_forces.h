@@ -6,6 +6,8 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
+#include <limits>
 
 #include "contact_law.h"
 #include "pair_list.h"
@@ -133,9 +135,11 @@ template <class Law>
     for (std::size_t m = 0; m < n; ++m) {
       const std::size_t k = chunk + m;
       const Eigen::Vector3d d(in.dx[m], in.dy[m], in.dz[m]);
-      const double dist = d.norm();
+      const double dist2 = d.squaredNorm(), dist = std::sqrt(dist2);
+      // 1 / dist as dist / dist^2: the root and the reciprocal run side by side.
       // Coincident centres have no normal: the force along it is then zero.
-      const Eigen::Vector3d nrm = d * (dist > 0.0 ? 1.0 / dist : 0.0);
+      const double inv_dist2 = dist2 >= std::numeric_limits<double>::min() ? 1.0 / dist2 : 0.0;
+      const Eigen::Vector3d nrm = d * (dist * inv_dist2);
       const Eigen::Vector3d spin(in.sx[m], in.sy[m], in.sz[m]);
       ContactPoint c;
       c.normal = nrm;
