@@ -125,6 +125,40 @@ TEST(ContactLaw, ShearHistoryFollowsTheRotatingTangentPlane) {
   EXPECT_NEAR(shear.norm(), 1e-8, 1e-20);
 }
 
+// The law takes its square roots' reciprocals as root / square, guarded: where a
+// square falls below the smallest normal double its reciprocal would be
+// infinite, and zero times infinity a NaN that spreads through the packing.
+TEST(ContactLaw, DegenerateGeometryGivesFiniteForces) {
+  const double r = 1e-4, dt = 1e-8;
+  const LinearSpringParams params = sandLaw();
+  LinearSpringCoulomb<false> law(params);
+  const double kn = law.pairNormalStiffness(r, r), ks = law.shearStiffness(kn);
+  ContactPoint c;
+  c.normal = Eigen::Vector3d(0, 0, 1);
+  c.radius_i = c.radius_j = r;
+  c.effective_mass = 1e-8;
+
+  // A separated pair whose tangential spring force squared is subnormal: no slip limit, a tiny force.
+  c.overlap = -1e-6;
+  c.rel_velocity = Eigen::Vector3d(1e-156 / (ks * dt), 0, 0);
+  ShearHistory h = ShearHistory::Zero();
+  Eigen::Vector3d f = law.pairForce(c, dt, h);
+  EXPECT_TRUE(f.allFinite() && h.allFinite()) << f.transpose() << " / " << h.transpose();
+
+  // A touching pair whose stored displacement is so small that its square is subnormal.
+  c.overlap = 1e-7;
+  c.rel_velocity.setZero();
+  h = ShearHistory(1e-158, 0, 0);
+  f = law.pairForce(c, dt, h);
+  EXPECT_TRUE(f.allFinite() && h.allFinite()) << f.transpose() << " / " << h.transpose();
+  EXPECT_NEAR(f.z(), -kn * c.overlap, 1e-12 * kn * c.overlap);
+
+  // Coincident centres through the pair pass: no normal, so no normal force, but finite.
+  System s = twoSpheres(params, r, r, 0.0);
+  s.computeForces();
+  EXPECT_TRUE(forceOnId(s, 0).allFinite() && forceOnId(s, 1).allFinite()) << forceOnId(s, 0).transpose();
+}
+
 // The pair pass reads each pair's two records whole and unpacks them four
 // pairs at a time (pair_forces.h). Every slot of a list longer than one chunk,
 // whose length is no multiple of four, must get the force the law gives for
