@@ -2,7 +2,9 @@
 // relative motion, updates that contact's history, and returns the force on
 // particle i. The generic loops (pair_forces.h, particle_update.cpp) do all
 // neighbour bookkeeping, so a new law (Hertz-Mindlin, rolling resistance)
-// is a new evaluator, not a new loop.
+// is a new evaluator, not a new loop. A law with an incremental tangential
+// spring may also offer its pair force in two stages, rotateHistory and
+// pairForceOnRotated, which the pair pass then runs as two loops.
 #pragma once
 
 #include <Eigen/Core>
@@ -88,17 +90,40 @@ class LinearSpringCoulomb {
 
   // Force on particle i from a ball j, updating the contact's shear history.
   [[gnu::always_inline]] Eigen::Vector3d pairForce(const ContactPoint& c, double dt, History& shear) const {
-    return force(c, pairNormalStiffness(c.radius_i, c.radius_j), p_.friction, dt, shear);
+    rotateHistory(c, shear);
+    return pairForceOnRotated(c, dt, shear);
   }
   // Force on particle i from a wall of stiffness kw and friction mu.
   [[gnu::always_inline]] Eigen::Vector3d wallForce(const ContactPoint& c, double kw, double mu, double dt,
                                                    History& shear) const {
+    rotateHistory(c, shear);
     return force(c, wallNormalStiffness(c.radius_i, kw), mu, dt, shear);
   }
 
+  // pairForce in two stages, for loops that run each stage over many
+  // contacts before the next (pair_forces.h): first the stored displacement
+  // rotated into today's tangent plane at its old length, then the force.
+  [[gnu::always_inline]] static void rotateHistory(const ContactPoint& c, History& shear) {
+    // sqrt(a / b) is taken as sqrt(a b) / b: the root and the reciprocal then
+    // run side by side, not one after the other. The guard keeps 1 / b finite
+    // (b below the smallest normal double means a zero displacement).
+    const Eigen::Vector3d& n = c.normal;
+    const double old_len2 = shear.squaredNorm();
+    Eigen::Vector3d s = shear - shear.dot(n) * n;
+    const double new_len2 = s.squaredNorm();
+    const double inv_new_len2 = new_len2 >= kTiny ? 1.0 / new_len2 : 0.0;
+    shear = s * (std::sqrt(old_len2 * new_len2) * inv_new_len2);
+  }
+  [[gnu::always_inline]] Eigen::Vector3d pairForceOnRotated(const ContactPoint& c, double dt, History& shear) const {
+    return force(c, pairNormalStiffness(c.radius_i, c.radius_j), p_.friction, dt, shear);
+  }
+
  private:
-  // Written with scalar selects only (no branches on vectors), so that the
-  // pair loop if-converts and vectorises.
+  static constexpr double kTiny = std::numeric_limits<double>::min();
+
+  // From a history already rotated into today's tangent plane (rotateHistory).
+  // Written with scalar selects only (no branches on
+  // vectors), so that the pair loop if-converts and vectorises.
   [[gnu::always_inline]] Eigen::Vector3d force(const ContactPoint& c, double kn, double mu, double dt,
                                                History& shear) const {
     const Eigen::Vector3d& n = c.normal;
@@ -112,20 +137,9 @@ class LinearSpringCoulomb {
     const double cs = shear_dashpot_ * root_mk;
     const double fn = std::max(0.0, kn * c.overlap - cn * vn);
 
-    // Rotate the stored displacement into today's tangent plane, keeping its length.
-    // sqrt(a / b) is taken as sqrt(a b) / b, and below x / sqrt(y) as x sqrt(y) / y:
-    // the root and the reciprocal then run side by side, not one after the
-    // other, which shortens the pair's chain of divider work. The guards keep
-    // 1 / b finite (b below the smallest normal double means a zero displacement).
-    constexpr double kTiny = std::numeric_limits<double>::min();
-    const double old_len2 = shear.squaredNorm();
-    Eigen::Vector3d s = shear - shear.dot(n) * n;
-    const double new_len2 = s.squaredNorm();
-    const double inv_new_len2 = new_len2 >= kTiny ? 1.0 / new_len2 : 0.0;
-    s *= std::sqrt(old_len2 * new_len2) * inv_new_len2;
-    s += vt * dt;
-
+    const Eigen::Vector3d s = shear + vt * dt;
     Eigen::Vector3d ft = ks * s + cs * vt;
+    // limit / |ft| as limit |ft| / |ft|^2, the root and the reciprocal side by side.
     const double ft_len2 = ft.squaredNorm();
     const double ft_len = std::sqrt(ft_len2);
     const double inv_ft_len2 = ft_len2 >= kTiny ? 1.0 / ft_len2 : 0.0;
@@ -134,17 +148,18 @@ class LinearSpringCoulomb {
     const double slip_scale = sliding ? limit * (ft_len * inv_ft_len2) : 1.0;
     ft *= slip_scale;
     // While sliding the spring holds what the slider allows (the dashpot keeps its share).
+    Eigen::Vector3d held = s;
     if constexpr (kViscous) {
       const double inv_ks = 1.0 / ks;
-      s.x() = sliding ? (ft.x() - cs * vt.x()) * inv_ks : s.x();
-      s.y() = sliding ? (ft.y() - cs * vt.y()) * inv_ks : s.y();
-      s.z() = sliding ? (ft.z() - cs * vt.z()) * inv_ks : s.z();
+      held.x() = sliding ? (ft.x() - cs * vt.x()) * inv_ks : s.x();
+      held.y() = sliding ? (ft.y() - cs * vt.y()) * inv_ks : s.y();
+      held.z() = sliding ? (ft.z() - cs * vt.z()) * inv_ks : s.z();
     } else {
-      s *= slip_scale;  // ft = ks s, so ft / ks is s scaled like ft
+      held *= slip_scale;  // ft = ks s, so ft / ks is s scaled like ft
     }
 
     const double touching = c.overlap > 0.0 ? 1.0 : 0.0;
-    shear = touching * s;
+    shear = touching * held;
     return touching * (ft - fn * n);
   }
 

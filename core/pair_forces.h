@@ -10,6 +10,7 @@
 #include <limits>
 
 #include "contact_law.h"
+#include "lane_groups.h"
 #include "pair_list.h"
 #include "parallel.h"
 #include "particle_store.h"
@@ -31,6 +32,7 @@ struct PairKernelView {
 
 // Pairs per chunk: the chunk's unpacked inputs (12 doubles a pair) stay in L1.
 inline constexpr std::size_t kPairChunk = 64;
+static_assert(kPairChunk % kLaneGroup == 0, "a chunk holds whole lane groups");
 
 // What the law loop needs of each pair of a chunk, one contiguous array per
 // quantity, so that the loop reads them with unit stride and vectorises
@@ -41,6 +43,14 @@ struct PairInputs {
   alignas(64) double dx[kPairChunk], dy[kPairChunk], dz[kPairChunk], ri[kPairChunk];
   alignas(64) double sx[kPairChunk], sy[kPairChunk], sz[kPairChunk], rj[kPairChunk];
   alignas(64) double dvx[kPairChunk], dvy[kPairChunk], dvz[kPairChunk], inv_m_sum[kPairChunk];
+};
+
+// A chunk shorter than kPairChunk (the last of a range) runs its loops here,
+// padded to whole lane groups (lane_groups.h): they must not write past the
+// chunk's end, into slots that are not theirs.
+struct PartialChunk {
+  alignas(64) double h0[kPairChunk], h1[kPairChunk], h2[kPairChunk];
+  alignas(64) PairResult out[kPairChunk];
 };
 
 // Stores the transpose of the 4x4 matrix whose rows are a, b, c, d: column q
@@ -75,7 +85,7 @@ inline void pairRecords(const double* pos, const double* vel, const double* spin
 }
 
 // Fills `in` with the inputs of the n pairs (first[m], second[m]), four
-// pairs at a time; a last group of fewer repeats the chunk's last pair.
+// pairs at a time, and pads them to whole groups with the chunk's last pair.
 template <int kHistory>
 void unpackPairs(const PairKernelView<kHistory>& v, const std::int32_t* first, const std::int32_t* second,
                  std::size_t n, PairInputs& in) {
@@ -83,13 +93,12 @@ void unpackPairs(const PairKernelView<kHistory>& v, const std::int32_t* first, c
     // The transposes cost more than they save: the same arithmetic, one
     // component at a time.
     const std::size_t w = kRecordWidth;
-    for (std::size_t m = 0; m < n; ++m) {
-      const double* pi = v.pos + w * static_cast<std::size_t>(first[m]);
-      const double* pj = v.pos + w * static_cast<std::size_t>(second[m]);
-      const double* vi = v.vel + w * static_cast<std::size_t>(first[m]);
-      const double* vj = v.vel + w * static_cast<std::size_t>(second[m]);
-      const double* wi = v.spin + w * static_cast<std::size_t>(first[m]);
-      const double* wj = v.spin + w * static_cast<std::size_t>(second[m]);
+    for (std::size_t m = 0; m < wholeGroups(n); ++m) {
+      const std::size_t i = static_cast<std::size_t>(first[std::min(m, n - 1)]);
+      const std::size_t j = static_cast<std::size_t>(second[std::min(m, n - 1)]);
+      const double *pi = v.pos + w * i, *pj = v.pos + w * j;
+      const double *vi = v.vel + w * i, *vj = v.vel + w * j;
+      const double *wi = v.spin + w * i, *wj = v.spin + w * j;
       in.dx[m] = pj[0] - pi[0], in.dy[m] = pj[1] - pi[1], in.dz[m] = pj[2] - pi[2];
       in.ri[m] = pi[3], in.rj[m] = pj[3];
       in.sx[m] = pi[3] * wi[0] + pj[3] * wj[0];
@@ -100,7 +109,7 @@ void unpackPairs(const PairKernelView<kHistory>& v, const std::int32_t* first, c
     }
     return;
   }
-  for (std::size_t m = 0; m < n; m += 4) {
+  for (std::size_t m = 0; m < wholeGroups(n); m += 4) {
     Record d[4], s[4], dv[4];
     for (std::size_t l = 0; l < 4; ++l) {
       const std::size_t q = std::min(m + l, n - 1);
@@ -113,14 +122,81 @@ void unpackPairs(const PairKernelView<kHistory>& v, const std::int32_t* first, c
   }
 }
 
+// Turns a chunk's inputs into contact points, in place: (dx, dy, dz) becomes
+// the unit normal, sx the overlap (m), (dvx, dvy, dvz) the velocity of j
+// relative to i at the contact (m/s). A loop of its own, short enough that
+// the CPU overlaps the square roots of several groups of pairs; inside the
+// law's loop each group's root would wait behind the previous group's.
+inline void contactGeometry(PairInputs& in, std::size_t n) {
+  for (std::size_t m = 0; m < n; ++m) {
+    const Eigen::Vector3d d(in.dx[m], in.dy[m], in.dz[m]);
+    const double dist2 = d.squaredNorm(), dist = std::sqrt(dist2);
+    // 1 / dist as dist / dist^2: the root and the reciprocal run side by side.
+    // Coincident centres have no normal: the force along it is then zero.
+    const double inv_dist2 = dist2 >= std::numeric_limits<double>::min() ? 1.0 / dist2 : 0.0;
+    const Eigen::Vector3d nrm = d * (dist * inv_dist2);
+    const Eigen::Vector3d spin(in.sx[m], in.sy[m], in.sz[m]);
+    const Eigen::Vector3d rel_velocity = Eigen::Vector3d(in.dvx[m], in.dvy[m], in.dvz[m]) - spin.cross(nrm);
+    in.dx[m] = nrm.x(), in.dy[m] = nrm.y(), in.dz[m] = nrm.z();
+    in.sx[m] = in.ri[m] + in.rj[m] - dist;
+    in.dvx[m] = rel_velocity.x(), in.dvy[m] = rel_velocity.y(), in.dvz[m] = rel_velocity.z();
+  }
+}
+
+// The law over `lanes` pairs of a chunk (whole groups), with their histories
+// at h0..h2 and results at out, in three loops: geometry, the history's
+// rotation, the force.
+template <class Law>
+[[gnu::always_inline]] inline void chunkForces(const Law& law, double dt, PairInputs& in, std::size_t lanes, double* h0,
+                                               double* h1, double* h2, PairResult* out) {
+  contactGeometry(in, lanes);
+  // A law that rotates its history in a stage of its own gets a loop for
+  // it, for the same reason as contactGeometry: shorter loops overlap their roots.
+  constexpr bool kTwoStages = requires(typename Law::History h) {
+    Law::rotateHistory(ContactPoint{}, h);
+    law.pairForceOnRotated(ContactPoint{}, dt, h);
+  };
+  if constexpr (kTwoStages) {
+#pragma GCC ivdep
+    for (std::size_t m = 0; m < lanes; ++m) {
+      ContactPoint c;
+      c.normal = Eigen::Vector3d(in.dx[m], in.dy[m], in.dz[m]);
+      typename Law::History h(h0[m], h1[m], h2[m]);
+      Law::rotateHistory(c, h);
+      h0[m] = h[0], h1[m] = h[1], h2[m] = h[2];
+    }
+  }
+#pragma GCC ivdep
+  for (std::size_t m = 0; m < lanes; ++m) {
+    const Eigen::Vector3d nrm(in.dx[m], in.dy[m], in.dz[m]);
+    ContactPoint c;
+    c.normal = nrm;
+    c.overlap = in.sx[m];
+    c.rel_velocity = Eigen::Vector3d(in.dvx[m], in.dvy[m], in.dvz[m]);
+    c.radius_i = in.ri[m];
+    c.radius_j = in.rj[m];
+    c.effective_mass = 1.0 / in.inv_m_sum[m];
+    typename Law::History h(h0[m], h1[m], h2[m]);
+    Eigen::Vector3d f;
+    if constexpr (kTwoStages) {
+      f = law.pairForceOnRotated(c, dt, h);
+    } else {
+      f = law.pairForce(c, dt, h);
+    }
+    h0[m] = h[0], h1[m] = h[1], h2[m] = h[2];
+    const Eigen::Vector3d a = nrm.cross(f);
+    out[m].force[0] = f.x(), out[m].force[1] = f.y(), out[m].force[2] = f.z();
+    out[m].arm[0] = a.x(), out[m].arm[1] = a.y(), out[m].arm[2] = a.z();
+  }
+}
+
 template <class Law>
 [[gnu::always_inline]] inline void pairChunks(const Law& law, const PairKernelView<Law::kHistorySize>& v, double dt,
                                               std::size_t begin, std::size_t end) {
   static_assert(Law::kHistorySize == 3, "the pair kernel unpacks three history columns");
-  // History columns as separate locals (an array of pointers blocks vectorisation).
   double *h0 = v.hist[0], *h1 = v.hist[1], *h2 = v.hist[2];
-  PairResult* out = v.out;
   PairInputs in;
+  PartialChunk part;
   for (std::size_t chunk = begin; chunk < end; chunk += kPairChunk) {
     const std::size_t n = std::min(kPairChunk, end - chunk);
     // The next chunk's second members: far along the curve for a few pairs in
@@ -131,36 +207,24 @@ template <class Law>
       __builtin_prefetch(v.pos + j), __builtin_prefetch(v.vel + j), __builtin_prefetch(v.spin + j);
     }
     unpackPairs(v, v.first + chunk, v.second + chunk, n, in);
-#pragma GCC ivdep
-    for (std::size_t m = 0; m < n; ++m) {
-      const std::size_t k = chunk + m;
-      const Eigen::Vector3d d(in.dx[m], in.dy[m], in.dz[m]);
-      const double dist2 = d.squaredNorm(), dist = std::sqrt(dist2);
-      // 1 / dist as dist / dist^2: the root and the reciprocal run side by side.
-      // Coincident centres have no normal: the force along it is then zero.
-      const double inv_dist2 = dist2 >= std::numeric_limits<double>::min() ? 1.0 / dist2 : 0.0;
-      const Eigen::Vector3d nrm = d * (dist * inv_dist2);
-      const Eigen::Vector3d spin(in.sx[m], in.sy[m], in.sz[m]);
-      ContactPoint c;
-      c.normal = nrm;
-      c.overlap = in.ri[m] + in.rj[m] - dist;
-      c.rel_velocity = Eigen::Vector3d(in.dvx[m], in.dvy[m], in.dvz[m]) - spin.cross(nrm);
-      c.radius_i = in.ri[m];
-      c.radius_j = in.rj[m];
-      c.effective_mass = 1.0 / in.inv_m_sum[m];
-
-      typename Law::History h(h0[k], h1[k], h2[k]);
-      const Eigen::Vector3d f = law.pairForce(c, dt, h);
-      h0[k] = h[0];
-      h1[k] = h[1];
-      h2[k] = h[2];
-      const Eigen::Vector3d a = nrm.cross(f);
-      out[k].force[0] = f.x();
-      out[k].force[1] = f.y();
-      out[k].force[2] = f.z();
-      out[k].arm[0] = a.x();
-      out[k].arm[1] = a.y();
-      out[k].arm[2] = a.z();
+    // A full chunk works in its own slots, a short one in `part`; both
+    // through one call, so that they run the very same instructions.
+    const bool full = n == kPairChunk;
+    const std::size_t lanes = wholeGroups(n);
+    if (!full) {
+      for (std::size_t m = 0; m < lanes; ++m) {
+        const std::size_t k = chunk + std::min(m, n - 1);
+        part.h0[m] = h0[k], part.h1[m] = h1[k], part.h2[m] = h2[k];
+      }
+    }
+    chunkForces(law, dt, in, lanes, full ? h0 + chunk : part.h0, full ? h1 + chunk : part.h1,
+                full ? h2 + chunk : part.h2, full ? v.out + chunk : part.out);
+    if (!full) {
+      for (std::size_t m = 0; m < n; ++m) {
+        const std::size_t k = chunk + m;
+        h0[k] = part.h0[m], h1[k] = part.h1[m], h2[k] = part.h2[m];
+        v.out[k] = part.out[m];
+      }
     }
   }
 }

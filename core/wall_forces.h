@@ -17,6 +17,7 @@
 
 #include "aligned_vector.h"
 #include "contact_law.h"
+#include "lane_groups.h"
 #include "record_math.h"
 #include "wall_contact_list.h"
 #include "walls.h"
@@ -73,15 +74,23 @@ class WallEntryBatch {
     kArmX, kArmY, kArmZ,           // m, contact point relative to the wall origin
     kForceX, kForceY, kForceZ,     // N, on the sphere
     kTorqueX, kTorqueY, kTorqueZ,  // N m, on the sphere
+    // The law's results on their way to the wall contact list, written
+    // there for the batch's own entries only (the law runs whole lane groups).
+    kHistory0, kHistory1, kHistory2,                 // the law's history
+    kWallForceX, kWallForceY, kWallForceZ,           // N, on the wall
+    kWallMomentX, kWallMomentY, kWallMomentZ,        // N m, on the wall about its origin
+    kContactStiffness, kNormalForce,                 // N/m, N
     kColumnCount
   };
   // clang-format on
+  static constexpr Column kFirstInput = kNormalX, kLastInput = kArmZ;
 
-  // Room for n entries starting at wall contact `first_entry` (grows, never shrinks).
+  // Room for n entries starting at wall contact `first_entry`, and for the
+  // copies of the last that pad them to whole lane groups (grows, never shrinks).
   void reset(std::size_t first_entry, std::size_t n) {
     first = first_entry, count = n;
-    if (n > capacity_) {
-      capacity_ = std::max(n, 2 * capacity_);
+    if (wholeGroups(n) > capacity_) {
+      capacity_ = std::max(wholeGroups(n), 2 * capacity_);
       data_.resize(kColumnCount * capacity_);
       owner.resize(capacity_);
     }
@@ -148,14 +157,23 @@ template <class Law>
 void wallEntryForces(const Law& law, double dt, WallContactList& wc, WallEntryBatch& batch) {
   static_assert(Law::kHistorySize == 3, "the wall pass unpacks three history columns");
   using C = WallEntryBatch;
-  const std::size_t n = batch.count;
-  double *h0 = wc.history[0].data() + batch.first, *h1 = wc.history[1].data() + batch.first,
-         *h2 = wc.history[2].data() + batch.first;
-  double *wfx = wc.force[0].data() + batch.first, *wfy = wc.force[1].data() + batch.first,
-         *wfz = wc.force[2].data() + batch.first;
-  double *wmx = wc.moment[0].data() + batch.first, *wmy = wc.moment[1].data() + batch.first,
-         *wmz = wc.moment[2].data() + batch.first;
-  double *stiffness = wc.stiffness.data() + batch.first, *normal_force = wc.normal_force.data() + batch.first;
+  const std::size_t n = batch.count, lanes = wholeGroups(n);
+  if (n == 0) return;
+  // Pad the inputs with copies of the last entry, and take the histories in.
+  for (int col = C::kFirstInput; col <= C::kLastInput; ++col) {
+    double* x = batch.column(C::Column(col));
+    for (std::size_t k = n; k < lanes; ++k) x[k] = x[n - 1];
+  }
+  for (std::size_t q = 0; q < 3; ++q) {
+    const double* from = wc.history[q].data() + batch.first;
+    double* to = batch.column(C::Column(C::kHistory0 + q));
+    for (std::size_t k = 0; k < lanes; ++k) to[k] = from[std::min(k, n - 1)];
+  }
+  double *h0 = batch.column(C::kHistory0), *h1 = batch.column(C::kHistory1), *h2 = batch.column(C::kHistory2);
+  double *wfx = batch.column(C::kWallForceX), *wfy = batch.column(C::kWallForceY), *wfz = batch.column(C::kWallForceZ);
+  double *wmx = batch.column(C::kWallMomentX), *wmy = batch.column(C::kWallMomentY),
+         *wmz = batch.column(C::kWallMomentZ);
+  double *stiffness = batch.column(C::kContactStiffness), *normal_force = batch.column(C::kNormalForce);
   const double *nx = batch.column(C::kNormalX), *ny = batch.column(C::kNormalY), *nz = batch.column(C::kNormalZ);
   const double *vx = batch.column(C::kRelVelX), *vy = batch.column(C::kRelVelY), *vz = batch.column(C::kRelVelZ);
   const double *ax = batch.column(C::kArmX), *ay = batch.column(C::kArmY), *az = batch.column(C::kArmZ);
@@ -165,7 +183,7 @@ void wallEntryForces(const Law& law, double dt, WallContactList& wc, WallEntryBa
   double *fx = batch.column(C::kForceX), *fy = batch.column(C::kForceY), *fz = batch.column(C::kForceZ);
   double *tx = batch.column(C::kTorqueX), *ty = batch.column(C::kTorqueY), *tz = batch.column(C::kTorqueZ);
 #pragma GCC ivdep
-  for (std::size_t k = 0; k < n; ++k) {
+  for (std::size_t k = 0; k < lanes; ++k) {
     ContactPoint c;
     c.normal = Eigen::Vector3d(nx[k], ny[k], nz[k]);
     c.overlap = overlap[k];
@@ -194,6 +212,15 @@ void wallEntryForces(const Law& law, double dt, WallContactList& wc, WallEntryBa
     stiffness[k] = touching ? law.wallNormalStiffness(c.radius_i, kw[k]) : 0.0;
     normal_force[k] = touching ? -fw.dot(c.normal) : 0.0;  // the wall is pushed along n, away from the sphere
   }
+  // Copies only, no arithmetic: the batch's own entries.
+  const auto copy_out = [&](const double* from, double* to) { std::copy(from, from + n, to + batch.first); };
+  for (std::size_t q = 0; q < 3; ++q) {
+    copy_out(batch.column(C::Column(C::kHistory0 + q)), wc.history[q].data());
+    copy_out(batch.column(C::Column(C::kWallForceX + q)), wc.force[q].data());
+    copy_out(batch.column(C::Column(C::kWallMomentX + q)), wc.moment[q].data());
+  }
+  copy_out(stiffness, wc.stiffness.data());
+  copy_out(normal_force, wc.normal_force.data());
 }
 
 // Pass 3: each touching entry's force and torque added to its sphere's

@@ -1,6 +1,8 @@
 // The linear spring-slider law against analytic results.
 #include <gtest/gtest.h>
 
+#include <cstring>
+
 #include "measurements.h"
 #include "pair_forces.h"
 #include "test_support.h"
@@ -198,4 +200,46 @@ TEST(ContactLaw, EverySlotOfALongListGetsTheForceOfItsOwnPair) {
     for (int q = 0; q < 3; ++q) EXPECT_NEAR(pairs.result[k].arm[q], arm[q], scale) << "slot " << k;
   }
   EXPECT_GT(touching, 100);
+}
+
+// A slot's force and history must not depend on where the range of slots it
+// is computed in starts: the two-pass step cuts the list into blocks of slots,
+// the fused step (fused_step.h) at its particle blocks' rows, and both must
+// give the same bits. A slot lands in a vector lane or in a loop's scalar
+// remainder depending on the cut, and the two must round alike.
+TEST(ContactLaw, ASlotGetsTheSameBitsWhereverItsRangeStarts) {
+  System s = makeSystem(sandLaw());
+  addSqueezedLattice(s, 7, 1e-4, 0.01, 0.05, 1e-3, 11);
+  Random rng(13);
+  for (std::size_t i = 0; i < s.particles().size(); ++i) {
+    s.particles().setVelocity(i, {rng.uniform(-1, 1), rng.uniform(-1, 1), rng.uniform(-1, 1)});
+    s.particles().setAngularVelocity(i, {rng.uniform(-100, 100), rng.uniform(-100, 100), rng.uniform(-100, 100)});
+  }
+  s.updateNeighbours();
+  const auto& law = std::get<LinearSpringCoulomb<false>>(s.law());
+  // A few passes grow the histories, so that they rotate and some slide.
+  for (int pass = 0; pass < 5; ++pass) computePairForces(law, s.particles(), s.mutablePairs(), 1e-6);
+  PairList whole = s.pairs(), cut = s.pairs();
+  const double dt = 1e-6;  // s
+  computePairForces(law, s.particles(), whole, dt);
+  const auto v = detail::pairKernelView<3>(s.particles(), cut);
+  const std::size_t n = cut.size();
+  ASSERT_GT(n, 300u);
+  // Cuts of every length from 1 to 12 slots, then the rest in one range.
+  std::size_t begin = 0;
+  for (std::size_t length = 1; length <= 12; ++length) {
+    detail::pairBlock(law, v, dt, begin, begin + length);
+    begin += length;
+  }
+  detail::pairBlock(law, v, dt, begin, n);
+  int carrying = 0, with_history = 0;
+  for (std::size_t k = 0; k < n; ++k) {
+    EXPECT_EQ(0, std::memcmp(&whole.result[k], &cut.result[k], sizeof(PairResult))) << "slot " << k;
+    for (std::size_t q = 0; q < 3; ++q)
+      EXPECT_EQ(0, std::memcmp(&whole.history[q][k], &cut.history[q][k], sizeof(double))) << "slot " << k;
+    carrying += whole.carriesForce(k);
+    with_history += whole.history[0][k] != 0.0;
+  }
+  EXPECT_GT(carrying, 100) << "the slots should carry force";
+  EXPECT_GT(with_history, 100) << "the histories should have grown";
 }
