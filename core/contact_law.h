@@ -122,8 +122,8 @@ class LinearSpringCoulomb {
   static constexpr double kTiny = std::numeric_limits<double>::min();
 
   // From a history already rotated into today's tangent plane (rotateHistory).
-  // Written with scalar selects only (no branches on
-  // vectors), so that the pair loop if-converts and vectorises.
+  // Written with scalar selects only (no branches on vectors), so that the
+  // pair loop if-converts and vectorises.
   [[gnu::always_inline]] Eigen::Vector3d force(const ContactPoint& c, double kn, double mu, double dt,
                                                History& shear) const {
     const Eigen::Vector3d& n = c.normal;

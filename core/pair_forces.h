@@ -194,6 +194,7 @@ template <class Law>
 [[gnu::always_inline]] inline void pairChunks(const Law& law, const PairKernelView<Law::kHistorySize>& v, double dt,
                                               std::size_t begin, std::size_t end) {
   static_assert(Law::kHistorySize == 3, "the pair kernel unpacks three history columns");
+  // History columns as separate locals (an array of pointers blocks vectorisation).
   double *h0 = v.hist[0], *h1 = v.hist[1], *h2 = v.hist[2];
   PairInputs in;
   PartialChunk part;
