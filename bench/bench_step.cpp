@@ -1,4 +1,6 @@
-// The full time step of the race configuration, as `dem bench` times it.
+// The full time step of the race configuration, as `dem bench` times it;
+// step_fused the same steps with the two passes fused block by block
+// (System::setFusedPasses).
 #include <string>
 
 #include "bench_registry.h"
@@ -7,9 +9,10 @@
 namespace dem::bench {
 namespace {
 
-void stepBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads) {
+void stepBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads, bool fused) {
   useThreads(threads);
   System system = warmedUpSystem(benchPacking(n), 0);
+  system.setFusedPasses(fused);
   const double loop_s = timedLoop(state, [&] { system.step(); });
   setParticleCounters(state, system.particles().size(), loop_s);
   state.counters["rebuilds"] = static_cast<double>(system.rebuildCount() - 1);
@@ -19,13 +22,15 @@ void stepBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads
 }  // namespace
 
 void registerStepBenchmarks() {
-  for (std::int64_t n : {15000, 30000})
-    for (std::int64_t threads : {1, 2})
-      benchmark::RegisterBenchmark(("step/N:" + std::to_string(n) + "/omp:" + std::to_string(threads)).c_str(),
-                                   stepBenchmark, n, threads)
-          ->Iterations(iterationsFor(static_cast<double>(n)))
-          ->UseRealTime()
-          ->Unit(benchmark::kMillisecond);
+  for (const bool fused : {false, true})
+    for (std::int64_t n : {15000, 30000})
+      for (std::int64_t threads : {1, 2})
+        benchmark::RegisterBenchmark(
+            ((fused ? "step_fused/N:" : "step/N:") + std::to_string(n) + "/omp:" + std::to_string(threads)).c_str(),
+            stepBenchmark, n, threads, fused)
+            ->Iterations(iterationsFor(static_cast<double>(n)))
+            ->UseRealTime()
+            ->Unit(benchmark::kMillisecond);
 }
 
 }  // namespace dem::bench

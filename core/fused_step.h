@@ -4,11 +4,14 @@
 //
 // Why it is valid: a pair's first member comes before its second. So once a
 // thread has computed the rows of its blocks up to this one, every pair that
-// touches this block's particles is computed, unless its first member belongs
-// to an earlier thread's range; and no later pair reads this block's records.
-// A particle with a partner in an earlier thread's range (along the split, and
-// the few far pairs) is held back: the earlier thread may still be reading its
-// records. Each thread moves its held-back particles after one barrier.
+// touches this block's particles is computed, except pairs whose first member
+// belongs to an earlier thread's range; and no later pair reads this block's
+// records. Those cross pairs are computed first: each thread begins with the
+// rows of its range that reach past its end (a row ascends in its second
+// member, so its last slot tells) and then says so. A thread moves no particle
+// before every earlier thread has said so; until then it computes the pairs of
+// its next blocks, which read only its own particles. After that no thread
+// reads another's particles, and each moves a block as soon as its rows are done.
 //
 // The bits are those of the two passes: every pair and every particle is
 // computed by the same kernels, each particle's slots summed in the same
@@ -18,7 +21,10 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cstdint>
+#include <utility>
+#include <vector>
 
 #include "pair_forces.h"
 #include "parallel.h"
@@ -28,11 +34,25 @@ namespace dem {
 
 namespace detail {
 
-// Whether particle i has a partner before `range_begin`: its partner slots
-// ascend, and slots ascend with their first member, so the first is the lowest.
-inline bool hasPartnerBefore(const SlotView& s, std::size_t i, std::size_t range_begin) {
-  const std::int32_t q = s.partner_start[i];
-  return q < s.partner_start[i + 1] && static_cast<std::size_t>(s.first[s.partner_slot[q]]) < range_begin;
+// Rows closer than this to each other go in one early run: computing a row
+// early is always allowed, and fewer, longer runs keep the pair loops long.
+inline constexpr std::size_t kEarlyRunGap = 4;
+
+// The runs of rows in [begin, end) that reach a particle at or after `end`,
+// with gaps of fewer than kEarlyRunGap rows between them merged in.
+inline void findReachingRows(const std::int32_t* row, const std::int32_t* second, std::size_t begin, std::size_t end,
+                             std::vector<std::pair<std::size_t, std::size_t>>& runs) {
+  runs.clear();
+  const std::int32_t reach = static_cast<std::int32_t>(end);
+  for (std::size_t i = begin; i < end; ++i) {
+    const std::int32_t last = row[i + 1] - 1;
+    if (last < row[i] || second[last] < reach) continue;
+    if (!runs.empty() && i - runs.back().second < kEarlyRunGap) {
+      runs.back().second = i + 1;
+    } else {
+      runs.emplace_back(i, i + 1);
+    }
+  }
 }
 
 }  // namespace detail
@@ -45,52 +65,82 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
   const auto pv = detail::pairKernelView<Law::kHistorySize>(p, pairs);
   const detail::ParticleKernelView v = detail::particleKernelView(pairs, built_at, p);
   const std::int32_t* row = pairs.row_start.data();
+  const std::int32_t* second = pairs.second.data();
   const std::size_t n = p.size();
   const std::size_t blocks = blockCount(n);
   const int threads = omp_get_max_threads();
-  loop.split.prepare(threads);
-  if (static_cast<int>(loop.held_back.size()) < threads) loop.held_back.resize(static_cast<std::size_t>(threads));
-  loop.max_d2.assign(static_cast<std::size_t>(threads), 0.0);
+  loop.prepare(threads);
+  const std::uint64_t call = ++loop.calls;
   bool timed = true;
 #pragma omp parallel
   {
     const int t = omp_get_thread_num(), team = omp_get_num_threads();
     const double start = omp_get_wtime();
+    double waited = 0.0;
     std::size_t first_block = 0, last_block = 0;
     loop.split.range(t, team, blocks, first_block, last_block);
-    const std::size_t range_begin = first_block * kBlockSize;
-    auto& held = loop.held_back[static_cast<std::size_t>(t)];
-    held.clear();
-    double max_d2 = 0.0;
-    const auto move = [&](std::size_t begin, std::size_t end) {
+    const std::size_t range_begin = std::min(n, first_block * kBlockSize);
+    const std::size_t range_end = std::min(n, last_block * kBlockSize);
+    const auto pairRows = [&](std::size_t begin, std::size_t end) {
       if (begin < end)
-        max_d2 = std::max(max_d2, detail::particleBlock(law, motion, walls, wall_contacts, v, begin, end));
+        detail::pairBlock(law, pv, motion.dt, static_cast<std::size_t>(row[begin]), static_cast<std::size_t>(row[end]));
     };
-    for (std::size_t b = first_block; b < last_block; ++b) {
-      const std::size_t begin = b * kBlockSize, end = std::min(n, begin + kBlockSize);
-      detail::pairBlock(law, pv, motion.dt, static_cast<std::size_t>(row[begin]), static_cast<std::size_t>(row[end]));
-      // The block's particles in runs: those free to move now, and those held back.
-      std::size_t run = begin;
-      for (std::size_t i = begin; i < end; ++i) {
-        if (!detail::hasPartnerBefore(v.slots, i, range_begin)) continue;
-        move(run, i);
-        if (!held.empty() && held.back().second == i) {
-          ++held.back().second;
-        } else {
-          held.emplace_back(i, i + 1);
-        }
-        run = i + 1;
-      }
-      move(run, end);
+
+    // First the rows reaching a later thread's particles (the last thread has none).
+    FusedLoop::Reaching& reaching = loop.reaching[static_cast<std::size_t>(t)];
+    if (t + 1 == team) {
+      reaching.runs.clear(), reaching.list_serial = 0;
+    } else if (reaching.list_serial != pairs.serial || reaching.begin != range_begin || reaching.end != range_end) {
+      detail::findReachingRows(row, second, range_begin, range_end, reaching.runs);
+      reaching.list_serial = pairs.serial, reaching.begin = range_begin, reaching.end = range_end;
     }
-    // The split learns from each thread's own work, not from its wait at the barrier.
-    const double own_first_phase = omp_get_wtime() - start;
-#pragma omp barrier
-    const double second_start = omp_get_wtime();
-    for (const auto& [begin, end] : held) move(begin, end);
+    const auto& early = reaching.runs;
+    for (const auto& [begin, end] : early) pairRows(begin, end);
+    std::atomic_ref<std::uint64_t>(loop.done[static_cast<std::size_t>(t)].call).store(call, std::memory_order_release);
+
+    // Then block by block: a block's remaining rows, then its particles, which
+    // wait (while later blocks' rows are computed) until every earlier thread
+    // has computed its reaching rows.
+    const auto earlierDone = [&] {
+      for (int u = 0; u < t; ++u)
+        if (std::atomic_ref<std::uint64_t>(loop.done[static_cast<std::size_t>(u)].call)
+                .load(std::memory_order_acquire) != call)
+          return false;
+      return true;
+    };
+    bool may_move = t == 0;
+    double max_d2 = 0.0;
+    auto next_early = early.begin();
+    std::size_t pairs_next = first_block, move_next = first_block;
+    while (move_next < last_block) {
+      if (!may_move) may_move = earlierDone();
+      if (pairs_next < last_block && (pairs_next == move_next || !may_move)) {
+        // The block's rows not computed early.
+        const std::size_t begin = pairs_next * kBlockSize, end = std::min(n, begin + kBlockSize);
+        std::size_t from = begin;
+        while (next_early != early.end() && next_early->first < end) {
+          pairRows(from, std::max(from, next_early->first));
+          from = std::max(from, std::min(end, next_early->second));
+          if (next_early->second > end) break;  // the run goes on into the next block
+          ++next_early;
+        }
+        pairRows(from, end);
+        ++pairs_next;
+      } else if (may_move) {
+        const std::size_t begin = move_next * kBlockSize, end = std::min(n, begin + kBlockSize);
+        max_d2 = std::max(max_d2, detail::particleBlock(law, motion, walls, wall_contacts, v, begin, end));
+        ++move_next;
+      } else {
+        const double wait_start = omp_get_wtime();
+        while (!earlierDone()) __builtin_ia32_pause();
+        waited += omp_get_wtime() - wait_start;
+        may_move = true;
+      }
+    }
     loop.max_d2[static_cast<std::size_t>(t)] = max_d2;
+    // The split learns from each thread's own work, not from its waits.
     if (team == threads) {
-      loop.split.record(t, own_first_phase + (omp_get_wtime() - second_start));
+      loop.split.record(t, omp_get_wtime() - start - waited);
     } else if (t == 0) {
       timed = false;  // a smaller team than asked for (nested, or limited): no lesson
     }

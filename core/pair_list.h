@@ -13,6 +13,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <atomic>
 #include <cstdint>
 #include <cstring>
 #include <span>
@@ -88,7 +89,14 @@ struct PairList {
   // Written by the pair pass, one record per slot, so the gather reads one
   // cache line per contact rather than six.
   AlignedVector<PairResult> result;
+  // Tells lists apart for caches of their structure (fused_step.h): every
+  // new list gets a new one; a copy keeps it (the same pairs at the time).
+  std::uint64_t serial = nextSerial();
 
+  static std::uint64_t nextSerial() {
+    static std::atomic<std::uint64_t> last{0};
+    return ++last;
+  }
   std::size_t size() const { return first.size(); }
   SlotView slots() const {
     return {row_start.data(), partner_start.data(), partner_slot.data(), result.data(), first.data(), second.data()};

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "fused_step.h"
 #include "measurements.h"
 #include "parallel.h"
 #include "test_support.h"
@@ -72,9 +73,10 @@ TEST(Determinism, SameResultsBitForBitOn1And2And4Threads) {
   }
 }
 
-// The fused step (pair forces and motion block by block, with the particles
-// along the threads' split held back to a second phase) against the two
+// The fused step (pair forces and motion block by block, each thread's rows
+// that reach a later thread's particles computed first) against the two
 // passes over all particles: the same bits, whichever runs on how many threads.
+// It fails when the reaching rows are left to their blocks.
 TEST(Determinism, FusedPassesGiveTheBitsOfTwoPasses) {
   const Snapshot two_passes = runPacking(1, false);
   ASSERT_GT(two_passes.contacts, 5000u) << "the packing should be busy with contacts";
@@ -85,6 +87,42 @@ TEST(Determinism, FusedPassesGiveTheBitsOfTwoPasses) {
     EXPECT_TRUE(bitwiseEqual(two_passes.wall_forces, fused.wall_forces)) << threads << " threads";
   }
   EXPECT_TRUE(bitwiseEqual(two_passes.state, runPacking(2, false).state)) << "two passes, 2 threads";
+}
+
+// The rows the fused step computes before any thread moves: every row of the
+// range [0, 12) with a partner at 12 or beyond, in runs, rows closer than
+// kEarlyRunGap merged in (computing a row early is always allowed).
+TEST(FusedStep, ComputesFirstTheRowsReachingPastItsRangeInMergedRuns) {
+  // Rows 0-11 (second members): {1, 2}, {3, 13}, {}, {5}, {6, 12}, {}, {7}, {}, {}, {11}, {11, 15}, {}.
+  const std::vector<std::int32_t> second = {1, 2, 3, 13, 5, 6, 12, 7, 11, 11, 15};
+  const std::vector<std::int32_t> row = {0, 2, 4, 4, 5, 7, 7, 8, 8, 8, 9, 11, 11};
+  std::vector<std::pair<std::size_t, std::size_t>> runs;
+  detail::findReachingRows(row.data(), second.data(), 0, 12, runs);
+  static_assert(detail::kEarlyRunGap == 4, "the expected runs assume a gap of 4 rows");
+  // Rows 1 and 4 reach (2 rows apart: one run); row 10 reaches, 5 rows after that run.
+  const std::vector<std::pair<std::size_t, std::size_t>> expected = {{1, 5}, {10, 11}};
+  EXPECT_EQ(runs, expected);
+  // Row 9's partner 11 is inside the range: from 10 on, nothing reaches 16.
+  detail::findReachingRows(row.data(), second.data(), 9, 12, runs);
+  EXPECT_EQ(runs, (std::vector<std::pair<std::size_t, std::size_t>>{{10, 11}}));
+}
+
+// The fused step keeps those rows while the force list stays: a new list is
+// told apart by its serial, a copy (the same pairs) keeps it.
+TEST(FusedStep, EveryNewForceListHasANewSerial) {
+  const PairList a, b;
+  EXPECT_NE(a.serial, b.serial);
+  const PairList copy = a;
+  EXPECT_EQ(copy.serial, a.serial);
+  System s = makeSystem(sandLaw());
+  addSqueezedLattice(s, 6, 1e-3, 0.01, 0.1, 0.01, 7);
+  s.useAutomaticTimeStep(0.2);
+  s.setFusedPasses(true);
+  s.step();
+  const std::uint64_t before = s.pairs().serial;
+  s.invalidateNeighbours();
+  s.step();
+  EXPECT_NE(s.pairs().serial, before) << "a rebuilt force list must not pass for the old one";
 }
 
 // The step's split of blocks between threads follows the threads' speed.
