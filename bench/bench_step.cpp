@@ -1,6 +1,6 @@
-// The full time step of the race configuration, as `dem bench` times it;
-// step_fused the same steps with the two passes fused block by block
-// (System::setFusedPasses).
+// The full time step of the race configuration, as `dem bench` times it (the
+// default schedule: two passes at these sizes); step_fused the same steps with
+// the two passes fused block by block.
 #include <string>
 
 #include "bench_registry.h"
@@ -12,7 +12,7 @@ namespace {
 void stepBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads, bool fused) {
   useThreads(threads);
   System system = warmedUpSystem(benchPacking(n), 0);
-  system.setFusedPasses(fused);
+  if (fused) system.setStepSchedule(System::StepSchedule::Fused);
   const double loop_s = timedLoop(state, [&] { system.step(); });
   setParticleCounters(state, system.particles().size(), loop_s);
   state.counters["rebuilds"] = static_cast<double>(system.rebuildCount() - 1);

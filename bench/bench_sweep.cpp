@@ -1,7 +1,8 @@
 // Full steps from 2k to 1M spheres, on packings tiled from the 30k one: where
 // the step stops fitting in cache, and how two threads scale with size.
-// sweep_fused runs the same steps with the two passes fused block by block
-// (System::setFusedPasses), to show what that saves at each size.
+// `sweep` runs the step as a case would (System::StepSchedule::Automatic:
+// fused from kFusedStepFromParticles on); sweep_two_passes and sweep_fused
+// force one schedule at every size, to show what fusing saves where.
 #include <string>
 
 #include "bench_registry.h"
@@ -10,24 +11,28 @@
 namespace dem::bench {
 namespace {
 
-void sweepBenchmark(benchmark::State& state, std::int64_t target, std::int64_t threads, bool fused) {
+void sweepBenchmark(benchmark::State& state, std::int64_t target, std::int64_t threads, System::StepSchedule schedule) {
   useThreads(threads);
   System system = warmedUpSystem(sweepPacking(target), 0);
-  system.setFusedPasses(fused);
+  system.setStepSchedule(schedule);
   const double loop_s = timedLoop(state, [&] { system.step(); });
   setParticleCounters(state, system.particles().size(), loop_s);
   state.counters["rebuilds"] = static_cast<double>(system.rebuildCount() - 1);
+  state.counters["fused"] = system.fusedPasses() ? 1.0 : 0.0;
 }
 
 }  // namespace
 
 void registerSweepBenchmarks() {
-  for (const bool fused : {false, true})
+  using Schedule = System::StepSchedule;
+  const std::pair<const char*, Schedule> families[] = {
+      {"sweep", Schedule::Automatic}, {"sweep_two_passes", Schedule::TwoPasses}, {"sweep_fused", Schedule::Fused}};
+  for (const auto& [family, schedule] : families)
     for (std::int64_t n : kSweepSizes)
       for (std::int64_t threads : {1, 2})
         benchmark::RegisterBenchmark(
-            ((fused ? "sweep_fused/N:" : "sweep/N:") + std::to_string(n) + "/omp:" + std::to_string(threads)).c_str(),
-            sweepBenchmark, n, threads, fused)
+            (std::string(family) + "/N:" + std::to_string(n) + "/omp:" + std::to_string(threads)).c_str(),
+            sweepBenchmark, n, threads, schedule)
             ->Iterations(iterationsFor(static_cast<double>(n), 1.0, 10))
             ->UseRealTime()
             ->Unit(benchmark::kMillisecond);

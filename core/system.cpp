@@ -215,7 +215,7 @@ void System::step() {
   updateNeighbours();
   std::visit(
       [&](const auto& law) {
-        if (fused_passes_) {
+        if (fusedPasses()) {
           max_displacement2_ =
               fusedStep(law, motion_, walls_, pairs_, wall_contacts_, built_at_, particles_, fused_loop_);
           return;

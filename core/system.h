@@ -96,11 +96,23 @@ class System {
 
   // --- Running.
   // The step runs its pair forces and its particle motion as two passes over
-  // all particles (the default), or fused, block by block, so that beyond the
-  // L3 the slot results stay in cache (fused_step.h; not yet faster on 2
-  // threads, see docs/performance.md). Both give the same bits.
-  void setFusedPasses(bool fused) { fused_passes_ = fused; }
-  bool fusedPasses() const { return fused_passes_; }
+  // all particles, or fused, block by block, so that beyond the L3 the slot
+  // results stay in cache (fused_step.h). Both give the same bits, so the
+  // choice is one of speed only: by default (Automatic) the step is fused
+  // from kFusedStepFromParticles particles on.
+  enum class StepSchedule { Automatic, TwoPasses, Fused };
+  // In cache the two passes are as fast or a little faster; from 128k
+  // particles on (about 1 kB moved a particle-step: four times the 32 MB L3
+  // of the machines measured) fusing saves up to a tenth of the step
+  // (docs/performance.md).
+  static constexpr std::size_t kFusedStepFromParticles = 131072;
+  void setStepSchedule(StepSchedule schedule) { schedule_ = schedule; }
+  void setFusedPasses(bool fused) { schedule_ = fused ? StepSchedule::Fused : StepSchedule::TwoPasses; }
+  // Whether the next step runs fused.
+  bool fusedPasses() const {
+    return schedule_ == StepSchedule::Fused ||
+           (schedule_ == StepSchedule::Automatic && particles_.size() >= kFusedStepFromParticles);
+  }
   void step();
   void run(std::uint64_t steps) {
     for (std::uint64_t s = 0; s < steps; ++s) step();
@@ -172,7 +184,7 @@ class System {
   // state: a tuning learnt from the last steps, with no effect on the bits).
   SteadyLoop pair_loop_, particle_loop_;
   FusedLoop fused_loop_;
-  bool fused_passes_ = false;  // a choice of schedule, not state: same bits either way
+  StepSchedule schedule_ = StepSchedule::Automatic;  // a choice of schedule, not state: same bits either way
   double travel_before_refresh_ = 0.0;
   double auto_dt_safety_ = 0.0;  // > 0: automatic time step
   double time_ = 0.0;

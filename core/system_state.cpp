@@ -28,7 +28,7 @@ static_assert(sizeof(LinearSpringParams) == 56, "LinearSpringParams changed: sav
 static_assert(sizeof(PairList) == 176, "PairList changed: save and load the new array below");
 static_assert(sizeof(WallContactList) == 264, "WallContactList changed: save and load the new array below");
 // (pair_loop_, particle_loop_ and fused_loop_ are not saved: a split of the
-// work between threads, learnt again in a few steps; nor is fused_passes_, an
+// work between threads, learnt again in a few steps; nor is schedule_, an
 // order of the work. Neither has any effect on the results. PairList::serial
 // is not saved either: a loaded list is a new list, with a new serial.)
 static_assert(sizeof(System) == 1536,

@@ -125,6 +125,22 @@ TEST(FusedStep, EveryNewForceListHasANewSerial) {
   EXPECT_NE(s.pairs().serial, before) << "a rebuilt force list must not pass for the old one";
 }
 
+// By default the step is fused from kFusedStepFromParticles particles on (the
+// same bits: a choice of speed only); either schedule can be forced.
+TEST(FusedStep, TheDefaultScheduleFusesLargeSystemsOnly) {
+  System s = makeSystem(sandLaw());
+  addSqueezedLattice(s, 10, 1e-3, 0.01, 0.1, 0.0, 3);
+  EXPECT_FALSE(s.fusedPasses()) << s.particles().size() << " particles";
+  s.setStepSchedule(System::StepSchedule::Fused);
+  EXPECT_TRUE(s.fusedPasses());
+  System big = makeSystem(sandLaw());
+  addSqueezedLattice(big, 51, 1e-3, 0.01, 0.1, 0.0, 3);  // 132,651 spheres
+  ASSERT_GE(big.particles().size(), System::kFusedStepFromParticles);
+  EXPECT_TRUE(big.fusedPasses());
+  big.setStepSchedule(System::StepSchedule::TwoPasses);
+  EXPECT_FALSE(big.fusedPasses());
+}
+
 // The step's split of blocks between threads follows the threads' speed.
 TEST(BlockSplit, GivesTheFasterThreadMoreBlocks) {
   BlockSplit split;
