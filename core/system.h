@@ -107,7 +107,6 @@ class System {
   // (docs/performance.md).
   static constexpr std::size_t kFusedStepFromParticles = 131072;
   void setStepSchedule(StepSchedule schedule) { schedule_ = schedule; }
-  void setFusedPasses(bool fused) { schedule_ = fused ? StepSchedule::Fused : StepSchedule::TwoPasses; }
   // Whether the next step runs fused.
   bool fusedPasses() const {
     return schedule_ == StepSchedule::Fused ||

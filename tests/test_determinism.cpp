@@ -28,7 +28,7 @@ struct Snapshot {
 Snapshot runPacking(int threads, bool fused_passes = false) {
   omp_set_num_threads(threads);
   System s = makeSystem(sandLaw(), 2e-5, 0.7);
-  s.setFusedPasses(fused_passes);
+  s.setStepSchedule(fused_passes ? System::StepSchedule::Fused : System::StepSchedule::TwoPasses);
   const int per_side = 15;
   const double r = 1e-4, squeeze = 0.002;
   addSqueezedLattice(s, per_side, r, squeeze, 0.002, 0.5, 99);
@@ -117,7 +117,7 @@ TEST(FusedStep, EveryNewForceListHasANewSerial) {
   System s = makeSystem(sandLaw());
   addSqueezedLattice(s, 6, 1e-3, 0.01, 0.1, 0.01, 7);
   s.useAutomaticTimeStep(0.2);
-  s.setFusedPasses(true);
+  s.setStepSchedule(System::StepSchedule::Fused);
   s.step();
   const std::uint64_t before = s.pairs().serial;
   s.invalidateNeighbours();
