@@ -105,30 +105,15 @@ class WallEntryBatch {
   AlignedVector<double> data_;
 };
 
-// Pass 1: the gaps of sphere i's entries into the batch (chunk index m).
-template <int kHistorySize>
-void wallEntryInputs(std::span<const Wall> walls, WallContactList& wc, std::size_t i, std::size_t m,
-                     const double* position, const double* velocity, const double* spin, WallEntryBatch& batch) {
-  const std::span<const std::int32_t> row = wc.row(i);
+// Entries first .. first + gaps.size() of the batch, for sphere m of the
+// chunk (position, velocity and spin records), from their walls' gaps.
+inline void fillWallEntries(std::span<const Wall> walls, std::span<const std::int32_t> row,
+                            std::span<const WallGap> gaps, std::size_t first, std::size_t m, const double* position,
+                            const double* velocity, const double* spin, WallEntryBatch& batch) {
+  using C = WallEntryBatch;
   const Eigen::Vector3d xi(position[0], position[1], position[2]);
   const Eigen::Vector3d vi(velocity[0], velocity[1], velocity[2]), wi(spin[0], spin[1], spin[2]);
   const double ri = position[3];
-  // Each wall's gap once: a ring's contact gap depends on the other rings of
-  // its stack. Most rows hold one wall, whose gap is its own.
-  WallGap single;
-  std::span<WallGap> gaps(&single, 1);
-  if (row.size() == 1) {
-    const Wall& wall = walls[static_cast<std::size_t>(row[0])];
-    single = wall.shape == WallShape::Plane ? planeGap(wall, xi, 0.0) : wallGap(wall, xi, ri, 0.0);
-  } else {
-    static thread_local std::vector<WallGap> several;
-    several.resize(std::max(several.size(), row.size()));
-    gaps = std::span<WallGap>(several.data(), row.size());
-    contactGaps(walls, row, xi, ri, gaps);
-    handStackHistoryOn<kHistorySize>(walls, wc, i, gaps, ri);
-  }
-  using C = WallEntryBatch;
-  const std::size_t first = static_cast<std::size_t>(wc.row_start[i]) - batch.first;
   for (std::size_t a = 0; a < row.size(); ++a) {
     const std::size_t k = first + a;
     const Wall& wall = walls[static_cast<std::size_t>(row[a])];
@@ -149,6 +134,41 @@ void wallEntryInputs(std::span<const Wall> walls, WallContactList& wc, std::size
     batch.column(C::kWallStiffness)[k] = wall.stiffness;
     batch.column(C::kFriction)[k] = wall.friction;
   }
+}
+
+// Pass 1: the gaps of sphere i's entries into the batch (chunk index m).
+template <int kHistorySize>
+void wallEntryInputs(std::span<const Wall> walls, WallContactList& wc, std::size_t i, std::size_t m,
+                     const double* position, const double* velocity, const double* spin, WallEntryBatch& batch) {
+  const std::span<const std::int32_t> row = wc.row(i);
+  const Eigen::Vector3d xi(position[0], position[1], position[2]);
+  const double ri = position[3];
+  const std::size_t first = static_cast<std::size_t>(wc.row_start[i]) - batch.first;
+  const auto fill = [&](std::span<const WallGap> gaps) {
+    fillWallEntries(walls, row, gaps, first, m, position, velocity, spin, batch);
+  };
+  // Each wall's gap once: a ring's contact gap depends on the other rings of
+  // its stack. Most rows hold one wall, whose gap is its own. A plane's gap is
+  // used where it is computed: copied into a variable first, its fields
+  // written one by one and read back in pairs cost a failed store forward
+  // (a fifth of this pass on a Zen 3).
+  if (row.size() == 1) {
+    const Wall& wall = walls[static_cast<std::size_t>(row[0])];
+    if (wall.shape == WallShape::Plane) {
+      const WallGap gap = planeGap(wall, xi, 0.0);
+      fill(std::span<const WallGap>(&gap, 1));
+    } else {
+      const WallGap gap = wallGap(wall, xi, ri, 0.0);
+      fill(std::span<const WallGap>(&gap, 1));
+    }
+    return;
+  }
+  static thread_local std::vector<WallGap> several;
+  several.resize(std::max(several.size(), row.size()));
+  const std::span<WallGap> gaps(several.data(), row.size());
+  contactGaps(walls, row, xi, ri, gaps);
+  handStackHistoryOn<kHistorySize>(walls, wc, i, gaps, ri);
+  fill(gaps);
 }
 
 // Pass 2: the law on every entry of the batch; writes the entries' histories
