@@ -68,6 +68,7 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
   const std::int32_t* second = pairs.second.data();
   const std::size_t n = p.size();
   const std::size_t blocks = blockCount(n);
+  wall_contacts.prepareBlockTotals(blocks, walls.size());
   const int threads = omp_get_max_threads();
   loop.prepare(threads);
   const std::uint64_t call = ++loop.calls;

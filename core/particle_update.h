@@ -88,10 +88,12 @@ struct BlockForces {
 
 // Gathers the force and torque on every particle of [begin, end), at most
 // kChunkSize, from its pair slots (in a fixed order, slot_sums.h) and then its
-// wall contacts (wall_forces.h), into `out` (index i - begin).
+// wall contacts (wall_forces.h), into `out` (index i - begin); adds what its
+// wall contacts do to each wall to wall_totals (one for each wall).
 template <class Law>
 void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wall> walls, WallContactList& wc,
-                  const ParticleKernelView& v, std::size_t begin, std::size_t end, BlockForces& out) {
+                  const ParticleKernelView& v, std::size_t begin, std::size_t end, BlockForces& out,
+                  WallTotals* wall_totals) {
   static_assert(kChunkSize <= kSlotSumBlock);
   // Locals, so that the stores to `out` cannot be taken to change them.
   const double *mass = v.mass, *pos = v.pos;
@@ -142,6 +144,7 @@ void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wa
   if (entries == 0) return;
   wallEntryForces(law, motion.dt, wc, batch);
   addWallEntryForces(batch, out.force, out.torque);
+  addToWallTotals(wc, batch, wall_totals);
 }
 
 // The record of a velocity after one step of PFC local damping
@@ -212,16 +215,20 @@ inline void prefetchPartnerSlots(const SlotView& v, std::size_t begin, std::size
   }
 }
 
-// One block of particles; returns its largest squared displacement since the build.
+// One block of particles, [begin, end) (parallel.h's block begin / kBlockSize);
+// returns its largest squared displacement since the build, and writes its
+// wall totals (wc.block_totals, sized by prepareBlockTotals).
 template <class Law>
 double particleBlock(const Law& law, const MotionParams motion, std::span<const Wall> walls, WallContactList& wc,
                      const ParticleKernelView v, std::size_t begin, std::size_t end) {
   BlockForces forces;
+  WallTotals* wall_totals = wc.block_totals.data() + begin / kBlockSize * walls.size();
+  std::fill(wall_totals, wall_totals + walls.size(), WallTotals{});
   double max_d2 = 0.0;
   for (std::size_t b = begin; b < end; b += kChunkSize) {
     const std::size_t e = std::min(end, b + kChunkSize);
     prefetchPartnerSlots(v.slots, e, std::min(v.count, e + kChunkSize));
-    gatherForces(law, motion, walls, wc, v, b, e, forces);
+    gatherForces(law, motion, walls, wc, v, b, e, forces, wall_totals);
     max_d2 = std::max(max_d2, advanceParticles(motion, v, forces, b, e));
   }
   return max_d2;
@@ -251,6 +258,7 @@ double updateParticles(const Law& law, const MotionParams& motion, std::span<con
                        WallContactList& wall_contacts, const BuildPositions& built_at, ParticleStore& p,
                        SteadyLoop* loop = nullptr) {
   const detail::ParticleKernelView v = detail::particleKernelView(pairs, built_at, p);
+  wall_contacts.prepareBlockTotals(blockCount(p.size()), walls.size());
   const auto block = [&](std::size_t begin, std::size_t end) {
     return detail::particleBlock(law, motion, walls, wall_contacts, v, begin, end);
   };

@@ -189,24 +189,28 @@ void System::refreshForceList() {
 }
 
 void System::reduceWallForces() {
-  for (Wall& w : walls_) {
-    w.force.setZero();
-    w.moment.setZero();
-    w.contact_count = 0;
-    w.contact_stiffness_sum = 0.0;
-    w.normal_force = 0.0;
-  }
-  // Entries in index order: the sum order is fixed.
-  for (std::size_t e = 0; e < wall_contacts_.size(); ++e) {
-    if (wall_contacts_.stiffness[e] == 0.0) continue;
-    Wall& w = walls_[static_cast<std::size_t>(wall_contacts_.wall[e])];
-    for (int c = 0; c < 3; ++c) {
-      w.force[c] += wall_contacts_.force[c][e];
-      w.moment[c] += wall_contacts_.moment[c][e];
+  // Block totals in block order (each summed in entry order by the particle
+  // pass, wall_forces.h): the order is fixed whatever the threads.
+  const std::size_t count = walls_.size();
+  const std::vector<WallTotals>& totals = wall_contacts_.block_totals;
+  for (std::size_t w = 0; w < count; ++w) {
+    WallTotals sum;
+    for (std::size_t at = w; at < totals.size(); at += count) {
+      const WallTotals& t = totals[at];
+      for (int c = 0; c < 3; ++c) {
+        sum.force[c] += t.force[c];
+        sum.moment[c] += t.moment[c];
+      }
+      sum.stiffness_sum += t.stiffness_sum;
+      sum.normal_force += t.normal_force;
+      sum.contacts += t.contacts;
     }
-    ++w.contact_count;
-    w.contact_stiffness_sum += wall_contacts_.stiffness[e];
-    w.normal_force += wall_contacts_.normal_force[e];
+    Wall& wall = walls_[w];
+    wall.force = Eigen::Vector3d(sum.force[0], sum.force[1], sum.force[2]);
+    wall.moment = Eigen::Vector3d(sum.moment[0], sum.moment[1], sum.moment[2]);
+    wall.contact_count = static_cast<int>(sum.contacts);
+    wall.contact_stiffness_sum = sum.stiffness_sum;
+    wall.normal_force = sum.normal_force;
   }
 }
 
@@ -322,7 +326,8 @@ std::vector<MemoryPart> System::memoryBreakdown() const {
   std::size_t history = 0, wall_contacts = 0, positions_at_builds = 0;
   for (const auto& h : pairs_.history) history += bytesOf(h);
   wall_contacts += bytesOf(wall_contacts_.row_start) + bytesOf(wall_contacts_.wall) +
-                   bytesOf(wall_contacts_.stiffness) + bytesOf(wall_contacts_.normal_force);
+                   bytesOf(wall_contacts_.stiffness) + bytesOf(wall_contacts_.normal_force) +
+                   bytesOf(wall_contacts_.block_totals);
   for (const auto& h : wall_contacts_.history) wall_contacts += bytesOf(h);
   for (int c = 0; c < 3; ++c) {
     wall_contacts += bytesOf(wall_contacts_.force[c]) + bytesOf(wall_contacts_.moment[c]);

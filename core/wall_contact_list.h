@@ -14,6 +14,15 @@
 
 namespace dem {
 
+// The sums over some wall contacts of what they do to one wall.
+struct WallTotals {
+  double force[3] = {0.0, 0.0, 0.0};   // N, on the wall
+  double moment[3] = {0.0, 0.0, 0.0};  // N m, about the wall origin
+  double stiffness_sum = 0.0;          // N/m, of the contacts touching
+  double normal_force = 0.0;           // N, pressing on the wall
+  double contacts = 0.0;               // how many touch (a whole number)
+};
+
 struct WallContactList {
   AlignedVector<std::int32_t> row_start;  // n + 1
   AlignedVector<std::int32_t> wall;       // wall index of each entry
@@ -24,8 +33,18 @@ struct WallContactList {
   AlignedVector<double> moment[3];
   AlignedVector<double> stiffness;
   AlignedVector<double> normal_force;  // N, pressing on the wall
+  // What each block of particles' contacts (parallel.h's blocks) did to each
+  // wall, summed in entry order by the particle pass: System sums them in
+  // block order, so the walls' totals are summed in parallel and still in an
+  // order that does not depend on the threads. Block b's totals for wall w
+  // are block_totals[b * walls + w]; rewritten at every pass, never saved.
+  std::vector<WallTotals> block_totals;
 
   std::size_t size() const { return wall.size(); }
+  // Room for the totals of `blocks` blocks on `walls` walls (allocates only when either changes).
+  void prepareBlockTotals(std::size_t blocks, std::size_t walls) {
+    if (block_totals.size() != blocks * walls) block_totals.assign(blocks * walls, WallTotals{});
+  }
   // The wall indices of particle i's entries.
   std::span<const std::int32_t> row(std::size_t i) const {
     return {wall.data() + row_start[i], static_cast<std::size_t>(row_start[i + 1] - row_start[i])};

@@ -262,5 +262,47 @@ inline void addWallEntryForces(WallEntryBatch& batch, double* force, double* tor
   }
 }
 
+// What the batch's entries do to their walls, added to `totals` (one for
+// each wall): each run of consecutive entries on one wall summed in entry
+// order in registers, then added to its wall's total. Adding every entry to
+// the totals in memory instead chains each addition to the store of the one
+// before (and the compiler's wider loads of those totals fail to forward
+// from the stores), which cost more than the serial sum it replaced.
+// Entries that do not touch hold exact zeros; selecting zero for them keeps
+// a sum of non-numbers out and needs no branch on which candidates touch.
+inline void addToWallTotals(const WallContactList& wc, WallEntryBatch& batch, WallTotals* totals) {
+  using C = WallEntryBatch;
+  const double *fx = batch.column(C::kWallForceX), *fy = batch.column(C::kWallForceY),
+               *fz = batch.column(C::kWallForceZ);
+  const double *mx = batch.column(C::kWallMomentX), *my = batch.column(C::kWallMomentY),
+               *mz = batch.column(C::kWallMomentZ);
+  const double *stiffness = batch.column(C::kContactStiffness), *normal_force = batch.column(C::kNormalForce);
+  const std::int32_t* wall = wc.wall.data() + batch.first;
+  for (std::size_t k = 0; k < batch.count;) {
+    const std::int32_t w = wall[k];
+    WallTotals run;
+    for (; k < batch.count && wall[k] == w; ++k) {
+      const bool touching = stiffness[k] != 0.0;
+      run.force[0] += touching ? fx[k] : 0.0;
+      run.force[1] += touching ? fy[k] : 0.0;
+      run.force[2] += touching ? fz[k] : 0.0;
+      run.moment[0] += touching ? mx[k] : 0.0;
+      run.moment[1] += touching ? my[k] : 0.0;
+      run.moment[2] += touching ? mz[k] : 0.0;
+      run.stiffness_sum += stiffness[k];
+      run.normal_force += touching ? normal_force[k] : 0.0;
+      run.contacts += touching ? 1.0 : 0.0;
+    }
+    WallTotals& t = totals[w];
+    for (int c = 0; c < 3; ++c) {
+      t.force[c] += run.force[c];
+      t.moment[c] += run.moment[c];
+    }
+    t.stiffness_sum += run.stiffness_sum;
+    t.normal_force += run.normal_force;
+    t.contacts += run.contacts;
+  }
+}
+
 }  // namespace detail
 }  // namespace dem

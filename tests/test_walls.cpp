@@ -403,3 +403,40 @@ TEST(Walls, EveryEntryOfAChunkGetsTheForceOfItsOwnContact) {
   EXPECT_GT(touching, 100);
   EXPECT_GT(apart, 10);
 }
+
+TEST(Walls, EachWallsTotalsAreTheSumsOfItsEntriesOverEveryBlock) {
+  // The particle pass sums each block's wall contacts and the step adds the
+  // blocks up (wall_forces.h, System::reduceWallForces): over several blocks
+  // and steps, every wall's totals must be those of its own entries, each once.
+  System s = makeSystem(sandLaw());
+  const double r = 1e-4, squeeze = 0.01;
+  addSqueezedLattice(s, 12, r, squeeze, 0.05, 1e-3, 8);  // 1728 spheres: four blocks
+  ASSERT_GT(blockCount(s.particles().size()), 3u);
+  addBoxWalls(s, latticeSide(12, r, squeeze), kWallStiffness, 0.3);
+  s.walls()[5].velocity = Eigen::Vector3d(0.02, -0.01, -0.05);
+  s.setTimeStep(2e-8);
+  s.run(3);
+  const WallContactList& wc = s.wallContacts();
+  int walls_touched = 0;
+  for (std::size_t w = 0; w < s.walls().size(); ++w) {
+    Eigen::Vector3d force = Eigen::Vector3d::Zero(), moment = Eigen::Vector3d::Zero();
+    double stiffness = 0.0, normal_force = 0.0;
+    int contacts = 0;
+    for (std::size_t e = 0; e < wc.size(); ++e) {
+      if (static_cast<std::size_t>(wc.wall[e]) != w || wc.stiffness[e] == 0.0) continue;
+      for (int c = 0; c < 3; ++c) force[c] += wc.force[c][e], moment[c] += wc.moment[c][e];
+      stiffness += wc.stiffness[e], normal_force += wc.normal_force[e];
+      ++contacts;
+    }
+    const Wall& wall = s.walls()[w];
+    EXPECT_EQ(wall.contact_count, contacts) << wall.name;
+    EXPECT_NEAR(wall.normal_force, normal_force, 1e-12 * std::abs(normal_force)) << wall.name;
+    EXPECT_NEAR(wall.contact_stiffness_sum, stiffness, 1e-12 * stiffness) << wall.name;
+    for (int c = 0; c < 3; ++c) {
+      EXPECT_NEAR(wall.force[c], force[c], 1e-12 * force.norm() + 1e-30) << wall.name << " force " << c;
+      EXPECT_NEAR(wall.moment[c], moment[c], 1e-12 * moment.norm() + 1e-30) << wall.name << " moment " << c;
+    }
+    walls_touched += contacts > 40;
+  }
+  EXPECT_EQ(walls_touched, 6);  // every face pressed by dozens of spheres
+}
