@@ -104,7 +104,12 @@ inline WallGap planeGap(const Wall& wall, const Eigen::Vector3d& centre, double 
   gap.normal = -wall.normal;
   if (wall.bound == PlaneBound::Disc) {
     const Eigen::Vector3d in_plane = rel - gap.distance * wall.normal;
-    if (in_plane.norm() > wall.disc_radius + reach) return gap;
+    // The root only near the rim: a sphere well inside (by more than any
+    // rounding of the squares) is inside by the exact test too, and the root
+    // and the branch waiting on it were a fifth of the wall pass's inputs in
+    // the cyclic case (its caps are discs).
+    const double limit = wall.disc_radius + reach, d2 = in_plane.squaredNorm();
+    if (d2 > limit * limit * (1.0 - 1e-12) && std::sqrt(d2) > limit) return gap;
   } else if (wall.bound == PlaneBound::Rectangle) {
     if (std::abs(rel.dot(wall.u_axis)) > wall.half_u + reach || std::abs(rel.dot(wall.v_axis)) > wall.half_v + reach)
       return gap;
