@@ -187,7 +187,10 @@ void wallEntryForces(const Law& law, double dt, WallContactList& wc, WallEntryBa
   for (std::size_t q = 0; q < 3; ++q) {
     const double* from = wc.history[q].data() + batch.first;
     double* to = batch.column(C::Column(C::kHistory0 + q));
-    for (std::size_t k = 0; k < lanes; ++k) to[k] = from[std::min(k, n - 1)];
+    // A plain copy (one vector loop), then the pad: indexing every lane by
+    // min(k, n - 1) made this a scalar loop, 14 % of this pass's samples.
+    std::copy(from, from + n, to);
+    std::fill(to + n, to + lanes, from[n - 1]);
   }
   double *h0 = batch.column(C::kHistory0), *h1 = batch.column(C::kHistory1), *h2 = batch.column(C::kHistory2);
   double *wfx = batch.column(C::kWallForceX), *wfy = batch.column(C::kWallForceY), *wfz = batch.column(C::kWallForceZ);
