@@ -195,16 +195,7 @@ void System::reduceWallForces() {
   const std::vector<WallTotals>& totals = wall_contacts_.block_totals;
   for (std::size_t w = 0; w < count; ++w) {
     WallTotals sum;
-    for (std::size_t at = w; at < totals.size(); at += count) {
-      const WallTotals& t = totals[at];
-      for (int c = 0; c < 3; ++c) {
-        sum.force[c] += t.force[c];
-        sum.moment[c] += t.moment[c];
-      }
-      sum.stiffness_sum += t.stiffness_sum;
-      sum.normal_force += t.normal_force;
-      sum.contacts += t.contacts;
-    }
+    for (std::size_t at = w; at < totals.size(); at += count) sum += totals[at];
     Wall& wall = walls_[w];
     wall.force = Eigen::Vector3d(sum.force[0], sum.force[1], sum.force[2]);
     wall.moment = Eigen::Vector3d(sum.moment[0], sum.moment[1], sum.moment[2]);

@@ -21,6 +21,18 @@ struct WallTotals {
   double stiffness_sum = 0.0;          // N/m, of the contacts touching
   double normal_force = 0.0;           // N, pressing on the wall
   double contacts = 0.0;               // how many touch (a whole number)
+
+  // Field by field, each the sum so far plus the other's.
+  WallTotals& operator+=(const WallTotals& other) {
+    for (int c = 0; c < 3; ++c) {
+      force[c] += other.force[c];
+      moment[c] += other.moment[c];
+    }
+    stiffness_sum += other.stiffness_sum;
+    normal_force += other.normal_force;
+    contacts += other.contacts;
+    return *this;
+  }
 };
 
 struct WallContactList {

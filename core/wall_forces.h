@@ -296,14 +296,7 @@ inline void addToWallTotals(const WallContactList& wc, WallEntryBatch& batch, Wa
       run.normal_force += touching ? normal_force[k] : 0.0;
       run.contacts += touching ? 1.0 : 0.0;
     }
-    WallTotals& t = totals[w];
-    for (int c = 0; c < 3; ++c) {
-      t.force[c] += run.force[c];
-      t.moment[c] += run.moment[c];
-    }
-    t.stiffness_sum += run.stiffness_sum;
-    t.normal_force += run.normal_force;
-    t.contacts += run.contacts;
+    totals[w] += run;
   }
 }
 
