@@ -1,6 +1,12 @@
 // A std::vector whose storage starts on a 64-byte boundary, so that every
 // particle field begins on a cache line and SIMD loads of its head are aligned.
+// Arrays of several megabytes start on a 2 MiB boundary and ask the kernel
+// for transparent huge pages: beyond the L3 the passes' partner accesses
+// land anywhere in hundreds of megabytes, and with 4 KiB pages nearly each
+// such access also misses the TLB.
 #pragma once
+
+#include <sys/mman.h>
 
 #include <cstddef>
 #include <new>
@@ -9,6 +15,14 @@
 namespace dem {
 
 inline constexpr std::size_t kFieldAlignment = 64;
+inline constexpr std::size_t kHugePage = std::size_t{1} << 21;
+// Arrays from this size on get huge pages (smaller ones would waste most of theirs).
+inline constexpr std::size_t kHugePageArrayBytes = 4 * kHugePage;
+
+// The alignment of an allocation of `bytes`.
+inline constexpr std::size_t arrayAlignment(std::size_t bytes) {
+  return bytes >= kHugePageArrayBytes ? kHugePage : kFieldAlignment;
+}
 
 template <class T>
 struct AlignedAllocator {
@@ -18,9 +32,15 @@ struct AlignedAllocator {
   AlignedAllocator(const AlignedAllocator<U>&) noexcept {}
 
   T* allocate(std::size_t n) {
-    return static_cast<T*>(::operator new(n * sizeof(T), std::align_val_t(kFieldAlignment)));
+    const std::size_t bytes = n * sizeof(T);
+    void* p = ::operator new(bytes, std::align_val_t(arrayAlignment(bytes)));
+    // Advice only: where the kernel has no huge pages the array works as before.
+    if (bytes >= kHugePageArrayBytes) madvise(p, bytes - bytes % kHugePage, MADV_HUGEPAGE);
+    return static_cast<T*>(p);
   }
-  void deallocate(T* p, std::size_t) noexcept { ::operator delete(p, std::align_val_t(kFieldAlignment)); }
+  void deallocate(T* p, std::size_t n) noexcept {
+    ::operator delete(p, std::align_val_t(arrayAlignment(n * sizeof(T))));
+  }
 
   template <class U>
   bool operator==(const AlignedAllocator<U>&) const noexcept {

@@ -47,6 +47,27 @@ TEST(ParticleStore, ArraysAreCacheLineAlignedAndRecordsWhole) {
   EXPECT_EQ(store.positionRecords()[kRecordWidth * 7 + 3], 1e-4);
 }
 
+// Arrays of several megabytes start on a huge page (so the kernel can back
+// them with huge pages); smaller ones on a cache line. Growing across the
+// threshold and shrinking back frees each block with the alignment it was
+// allocated with (AddressSanitizer checks the pairing).
+TEST(AlignedVector, LargeArraysStartOnAHugePageSmallOnesOnACacheLine) {
+  const auto address = [](const auto& v) { return reinterpret_cast<std::uintptr_t>(v.data()); };
+  AlignedVector<double> small(1000, 1.0);
+  EXPECT_EQ(address(small) % kFieldAlignment, 0u);
+  AlignedVector<double> large(kHugePageArrayBytes / sizeof(double), 2.0);
+  EXPECT_EQ(address(large) % kHugePage, 0u);
+  EXPECT_EQ(large.back(), 2.0);
+  for (int round = 0; round < 3; ++round) {
+    small.resize(2 * kHugePageArrayBytes / sizeof(double), 3.0);
+    EXPECT_EQ(address(small) % kHugePage, 0u);
+    small.resize(10);
+    small.shrink_to_fit();
+    EXPECT_EQ(address(small) % kFieldAlignment, 0u);
+    EXPECT_EQ(small[9], 1.0);
+  }
+}
+
 TEST(ParticleStore, MassAndInertiaFollowRadiusDensityAndScaling) {
   ParticleStore store;
   const double r = 2e-4, scale = 1e4;
