@@ -96,6 +96,7 @@ class WallEntryBatch {
     }
   }
   double* column(Column c) { return data_.data() + static_cast<std::size_t>(c) * capacity_; }
+  const double* column(Column c) const { return data_.data() + static_cast<std::size_t>(c) * capacity_; }
 
   std::size_t first = 0, count = 0;
   AlignedVector<std::int32_t> owner;  // the entry's sphere, as its index in the chunk
@@ -248,7 +249,7 @@ void wallEntryForces(const Law& law, double dt, WallContactList& wc, WallEntryBa
 
 // Pass 3: each touching entry's force and torque added to its sphere's
 // records (force[4 m], torque[4 m]), in entry order.
-inline void addWallEntryForces(WallEntryBatch& batch, double* force, double* torque) {
+inline void addWallEntryForces(const WallEntryBatch& batch, double* force, double* torque) {
   using C = WallEntryBatch;
   const double* overlap = batch.column(C::kOverlap);
   const double *fx = batch.column(C::kForceX), *fy = batch.column(C::kForceY), *fz = batch.column(C::kForceZ);
@@ -273,7 +274,7 @@ inline void addWallEntryForces(WallEntryBatch& batch, double* force, double* tor
 // from the stores), which cost more than the serial sum it replaced.
 // Entries that do not touch hold exact zeros; selecting zero for them keeps
 // a sum of non-numbers out and needs no branch on which candidates touch.
-inline void addToWallTotals(const WallContactList& wc, WallEntryBatch& batch, WallTotals* totals) {
+inline void addToWallTotals(const WallContactList& wc, const WallEntryBatch& batch, WallTotals* totals) {
   using C = WallEntryBatch;
   const double *fx = batch.column(C::kWallForceX), *fy = batch.column(C::kWallForceY),
                *fz = batch.column(C::kWallForceZ);
