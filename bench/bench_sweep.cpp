@@ -1,8 +1,9 @@
 // Full steps from 2k to 1M spheres, on packings tiled from the 30k one: where
 // the step stops fitting in cache, and how two threads scale with size.
 // `sweep` runs the step as a case would (System::StepSchedule::Automatic:
-// fused from kFusedStepFromParticles on); sweep_two_passes and sweep_fused
-// force one schedule at every size, to show what fusing saves where.
+// fused from kFusedStepFromParticles on, and on one thread at every size);
+// sweep_two_passes and sweep_fused force one schedule at every size, to show
+// what fusing saves where.
 #include <string>
 
 #include "bench_registry.h"

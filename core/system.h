@@ -3,6 +3,8 @@
 // protocols drive it by moving walls and reading measurements.
 #pragma once
 
+#include <omp.h>
+
 #include <cstdint>
 #include <span>
 #include <stdexcept>
@@ -99,18 +101,20 @@ class System {
   // all particles, or fused, block by block, so that beyond the L3 the slot
   // results stay in cache (fused_step.h). Both give the same bits, so the
   // choice is one of speed only: by default (Automatic) the step is fused
-  // from kFusedStepFromParticles particles on.
+  // from kFusedStepFromParticles particles on, and at any size on one thread.
   enum class StepSchedule { Automatic, TwoPasses, Fused };
-  // In cache the two passes are as fast or a little faster; from 128k
-  // particles on (about 1 kB moved a particle-step: four times the 32 MB L3
-  // of the machines measured) fusing saves up to a tenth of the step
-  // (docs/performance.md).
+  // On several threads in cache the two passes are as fast or a little
+  // faster (a thread waits for its neighbour's rows that reach into its
+  // range); from 128k particles on (about 1 kB moved a particle-step: four
+  // times the 32 MB L3 of the machines measured) fusing saves up to a tenth
+  // of the step. One thread waits for nobody, and fused was as fast or
+  // faster from 8k to 1M particles (docs/performance.md).
   static constexpr std::size_t kFusedStepFromParticles = 131072;
   void setStepSchedule(StepSchedule schedule) { schedule_ = schedule; }
-  // Whether the next step runs fused.
+  // Whether the next step runs fused (on the threads omp_get_max_threads() gives).
   bool fusedPasses() const {
-    return schedule_ == StepSchedule::Fused ||
-           (schedule_ == StepSchedule::Automatic && particles_.size() >= kFusedStepFromParticles);
+    if (schedule_ != StepSchedule::Automatic) return schedule_ == StepSchedule::Fused;
+    return particles_.size() >= kFusedStepFromParticles || omp_get_max_threads() == 1;
   }
   void step();
   void run(std::uint64_t steps) {

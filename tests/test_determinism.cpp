@@ -125,12 +125,20 @@ TEST(FusedStep, EveryNewForceListHasANewSerial) {
   EXPECT_NE(s.pairs().serial, before) << "a rebuilt force list must not pass for the old one";
 }
 
-// By default the step is fused from kFusedStepFromParticles particles on (the
-// same bits: a choice of speed only); either schedule can be forced.
-TEST(FusedStep, TheDefaultScheduleFusesLargeSystemsOnly) {
+// By default the step is fused from kFusedStepFromParticles particles on, and
+// on one thread at any size (the same bits: a choice of speed only); either
+// schedule can be forced.
+TEST(FusedStep, TheDefaultScheduleFusesLargeSystemsAndSingleThreads) {
+  const int threads_before = omp_get_max_threads();
+  omp_set_num_threads(2);
   System s = makeSystem(sandLaw());
   addSqueezedLattice(s, 10, 1e-3, 0.01, 0.1, 0.0, 3);
-  EXPECT_FALSE(s.fusedPasses()) << s.particles().size() << " particles";
+  EXPECT_FALSE(s.fusedPasses()) << s.particles().size() << " particles on 2 threads";
+  omp_set_num_threads(1);
+  EXPECT_TRUE(s.fusedPasses()) << s.particles().size() << " particles on 1 thread";
+  s.setStepSchedule(System::StepSchedule::TwoPasses);
+  EXPECT_FALSE(s.fusedPasses()) << "a forced schedule holds on one thread";
+  omp_set_num_threads(2);
   s.setStepSchedule(System::StepSchedule::Fused);
   EXPECT_TRUE(s.fusedPasses());
   System big = makeSystem(sandLaw());
@@ -139,6 +147,7 @@ TEST(FusedStep, TheDefaultScheduleFusesLargeSystemsOnly) {
   EXPECT_TRUE(big.fusedPasses());
   big.setStepSchedule(System::StepSchedule::TwoPasses);
   EXPECT_FALSE(big.fusedPasses());
+  omp_set_num_threads(threads_before);
 }
 
 // The step's split of blocks between threads follows the threads' speed.
