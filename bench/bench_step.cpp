@@ -1,6 +1,6 @@
 // The full time step of the race configuration, as `dem bench` times it (the
-// default schedule: two passes at these sizes); step_fused the same steps with
-// the two passes fused block by block.
+// default schedule: fused at these sizes); step_two_passes the same steps as
+// two passes over all particles.
 #include <string>
 
 #include "bench_registry.h"
@@ -9,10 +9,10 @@
 namespace dem::bench {
 namespace {
 
-void stepBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads, bool fused) {
+void stepBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads, bool two_passes) {
   useThreads(threads);
   System system = warmedUpSystem(benchPacking(n), 0);
-  if (fused) system.setStepSchedule(System::StepSchedule::Fused);
+  if (two_passes) system.setStepSchedule(System::StepSchedule::TwoPasses);
   const double loop_s = timedLoop(state, [&] { system.step(); });
   setParticleCounters(state, system.particles().size(), loop_s);
   state.counters["rebuilds"] = static_cast<double>(system.rebuildCount() - 1);
@@ -22,12 +22,13 @@ void stepBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads
 }  // namespace
 
 void registerStepBenchmarks() {
-  for (const bool fused : {false, true})
+  for (const bool two_passes : {false, true})
     for (std::int64_t n : {15000, 30000})
       for (std::int64_t threads : {1, 2})
         benchmark::RegisterBenchmark(
-            ((fused ? "step_fused/N:" : "step/N:") + std::to_string(n) + "/omp:" + std::to_string(threads)).c_str(),
-            stepBenchmark, n, threads, fused)
+            ((two_passes ? "step_two_passes/N:" : "step/N:") + std::to_string(n) + "/omp:" + std::to_string(threads))
+                .c_str(),
+            stepBenchmark, n, threads, two_passes)
             ->Iterations(iterationsFor(static_cast<double>(n)))
             ->UseRealTime()
             ->Unit(benchmark::kMillisecond);

@@ -36,18 +36,22 @@ namespace detail {
 
 // Rows closer than this to each other go in one early run: computing a row
 // early is always allowed, and fewer, longer runs keep the pair loops long.
-inline constexpr std::size_t kEarlyRunGap = 4;
+// Each run, and each piece of a block's rows between runs, ends in a short
+// chunk (pair_forces.h): with a gap of 4 rows the reaching rows of a 15k
+// packing made so many that the pair loops took a fifth longer than in the
+// two passes; with 64, an eighth of a block, they take no longer.
+inline constexpr std::size_t kEarlyRunGap = 64;
 
 // The runs of rows in [begin, end) that reach a particle at or after `end`,
-// with gaps of fewer than kEarlyRunGap rows between them merged in.
+// with gaps of fewer than `gap` rows between them merged in.
 inline void findReachingRows(const std::int32_t* row, const std::int32_t* second, std::size_t begin, std::size_t end,
-                             std::vector<std::pair<std::size_t, std::size_t>>& runs) {
+                             std::vector<std::pair<std::size_t, std::size_t>>& runs, std::size_t gap = kEarlyRunGap) {
   runs.clear();
   const std::int32_t reach = static_cast<std::int32_t>(end);
   for (std::size_t i = begin; i < end; ++i) {
     const std::int32_t last = row[i + 1] - 1;
     if (last < row[i] || second[last] < reach) continue;
-    if (!runs.empty() && i - runs.back().second < kEarlyRunGap) {
+    if (!runs.empty() && i - runs.back().second < gap) {
       runs.back().second = i + 1;
     } else {
       runs.emplace_back(i, i + 1);

@@ -103,13 +103,12 @@ class System {
   // choice is one of speed only: by default (Automatic) the step is fused
   // from kFusedStepFromParticles particles on, and at any size on one thread.
   enum class StepSchedule { Automatic, TwoPasses, Fused };
-  // On several threads in cache the two passes are as fast or a little
-  // faster (a thread waits for its neighbour's rows that reach into its
-  // range); from 128k particles on (about 1 kB moved a particle-step: four
-  // times the 32 MB L3 of the machines measured) fusing saves up to a tenth
-  // of the step. One thread waits for nobody, and fused was as fast or
-  // faster from 8k to 1M particles (docs/performance.md).
-  static constexpr std::size_t kFusedStepFromParticles = 131072;
+  // On a Zen 5 with 2 threads, fused was 6 % slower at 8k particles (a
+  // thread waits for its neighbour's rows that reach into its range, and the
+  // blocks are few), 4.5 % faster in the 12k cyclic case, 3 % faster at 15k,
+  // level at 30k and 6 % faster at 128k; on one thread, which waits for
+  // nobody, as fast or faster from 8k to 1M (docs/performance.md).
+  static constexpr std::size_t kFusedStepFromParticles = 10000;
   void setStepSchedule(StepSchedule schedule) { schedule_ = schedule; }
   // Whether the next step runs fused (on the threads omp_get_max_threads() gives).
   bool fusedPasses() const {

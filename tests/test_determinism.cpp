@@ -90,21 +90,24 @@ TEST(Determinism, FusedPassesGiveTheBitsOfTwoPasses) {
 }
 
 // The rows the fused step computes before any thread moves: every row of the
-// range [0, 12) with a partner at 12 or beyond, in runs, rows closer than
-// kEarlyRunGap merged in (computing a row early is always allowed).
+// range [0, 12) with a partner at 12 or beyond, in runs, rows closer than the
+// gap merged in (computing a row early is always allowed).
 TEST(FusedStep, ComputesFirstTheRowsReachingPastItsRangeInMergedRuns) {
   // Rows 0-11 (second members): {1, 2}, {3, 13}, {}, {5}, {6, 12}, {}, {7}, {}, {}, {11}, {11, 15}, {}.
   const std::vector<std::int32_t> second = {1, 2, 3, 13, 5, 6, 12, 7, 11, 11, 15};
   const std::vector<std::int32_t> row = {0, 2, 4, 4, 5, 7, 7, 8, 8, 8, 9, 11, 11};
   std::vector<std::pair<std::size_t, std::size_t>> runs;
-  detail::findReachingRows(row.data(), second.data(), 0, 12, runs);
-  static_assert(detail::kEarlyRunGap == 4, "the expected runs assume a gap of 4 rows");
+  detail::findReachingRows(row.data(), second.data(), 0, 12, runs, 4);
   // Rows 1 and 4 reach (2 rows apart: one run); row 10 reaches, 5 rows after that run.
   const std::vector<std::pair<std::size_t, std::size_t>> expected = {{1, 5}, {10, 11}};
   EXPECT_EQ(runs, expected);
   // Row 9's partner 11 is inside the range: from 10 on, nothing reaches 16.
-  detail::findReachingRows(row.data(), second.data(), 9, 12, runs);
+  detail::findReachingRows(row.data(), second.data(), 9, 12, runs, 4);
   EXPECT_EQ(runs, (std::vector<std::pair<std::size_t, std::size_t>>{{10, 11}}));
+  // The step's own gap is wider than these 5 rows: one run.
+  static_assert(detail::kEarlyRunGap > 5);
+  detail::findReachingRows(row.data(), second.data(), 0, 12, runs);
+  EXPECT_EQ(runs, (std::vector<std::pair<std::size_t, std::size_t>>{{1, 11}}));
 }
 
 // The fused step keeps those rows while the force list stays: a new list is
@@ -142,7 +145,7 @@ TEST(FusedStep, TheDefaultScheduleFusesLargeSystemsAndSingleThreads) {
   s.setStepSchedule(System::StepSchedule::Fused);
   EXPECT_TRUE(s.fusedPasses());
   System big = makeSystem(sandLaw());
-  addSqueezedLattice(big, 51, 1e-3, 0.01, 0.1, 0.0, 3);  // 132,651 spheres
+  addSqueezedLattice(big, 22, 1e-3, 0.01, 0.1, 0.0, 3);  // 10,648 spheres
   ASSERT_GE(big.particles().size(), System::kFusedStepFromParticles);
   EXPECT_TRUE(big.fusedPasses());
   big.setStepSchedule(System::StepSchedule::TwoPasses);
