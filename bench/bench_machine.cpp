@@ -1,9 +1,16 @@
-// The machine's own streaming bandwidth: a triad a[i] = b[i] + 3 c[i] over
+// The machine's own speeds, to read the step's figures against.
+// machine_triad: the streaming bandwidth, a triad a[i] = b[i] + 3 c[i] over
 // arrays far beyond the L3, on 1 and 2 threads. It is the ceiling a step that
 // streams its particle data from memory cannot pass, so the size sweep's large
 // packings can be read against it.
+// machine_ping_pong: two threads hand one cache line back and forth, the
+// round trip between the two cores the step's threads run on. Every line one
+// thread writes and the other reads (the pairs across the threads' cut) waits
+// that long, and on these VMs it changes between runs.
 #include <omp.h>
 
+#include <atomic>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -35,9 +42,45 @@ void triadBenchmark(benchmark::State& state, std::int64_t threads) {
   state.counters["bytes_per_s"] = benchmark::Counter(bytes, benchmark::Counter::kIsRate);
 }
 
+constexpr std::int64_t kHandOvers = 100000;  // round trips a pass
+
+void pingPongBenchmark(benchmark::State& state) {
+  if (omp_get_num_procs() < 2) {
+    state.SkipWithError("machine_ping_pong needs two cores");
+    return;
+  }
+  useThreads(2);
+  struct alignas(64) Line {
+    std::atomic<std::int64_t> token{0};
+  };
+  Line line;
+  double seconds = 0.0;
+  for (auto _ : state) {
+    line.token.store(0);
+    const double start = omp_get_wtime();
+#pragma omp parallel num_threads(2)
+    {
+      // Thread 0 turns 2k into 2k + 1, thread 1 turns 2k + 1 into 2k + 2.
+      const std::int64_t me = omp_get_thread_num();
+      for (std::int64_t k = 0; k < kHandOvers; ++k) {
+        const std::int64_t mine = 2 * k + me;
+        while (line.token.load(std::memory_order_acquire) != mine) __builtin_ia32_pause();
+        line.token.store(mine + 1, std::memory_order_release);
+      }
+    }
+    seconds += omp_get_wtime() - start;
+  }
+  state.counters["round_trip_ns"] =
+      seconds * 1e9 / (static_cast<double>(kHandOvers) * static_cast<double>(state.iterations()));
+}
+
 }  // namespace
 
 void registerMachineBenchmarks() {
+  benchmark::RegisterBenchmark("machine_ping_pong/omp:2", pingPongBenchmark)
+      ->Iterations(5)
+      ->UseRealTime()
+      ->Unit(benchmark::kMillisecond);
   for (std::int64_t threads : {1, 2})
     benchmark::RegisterBenchmark(("machine_triad/omp:" + std::to_string(threads)).c_str(), triadBenchmark, threads)
         ->Iterations(10)
