@@ -132,7 +132,10 @@ TEST(FusedStep, EveryNewForceListHasANewSerial) {
 // on one thread at any size (the same bits: a choice of speed only); either
 // schedule can be forced.
 TEST(FusedStep, TheDefaultScheduleFusesLargeSystemsAndSingleThreads) {
-  const int threads_before = omp_get_max_threads();
+  struct RestoreThreads {  // the thread count the other tests expect, however this one ends
+    int count = omp_get_max_threads();
+    ~RestoreThreads() { omp_set_num_threads(count); }
+  } restore;
   omp_set_num_threads(2);
   System s = makeSystem(sandLaw());
   addSqueezedLattice(s, 10, 1e-3, 0.01, 0.1, 0.0, 3);
@@ -150,7 +153,6 @@ TEST(FusedStep, TheDefaultScheduleFusesLargeSystemsAndSingleThreads) {
   EXPECT_TRUE(big.fusedPasses());
   big.setStepSchedule(System::StepSchedule::TwoPasses);
   EXPECT_FALSE(big.fusedPasses());
-  omp_set_num_threads(threads_before);
 }
 
 // The step's split of blocks between threads follows the threads' speed.
