@@ -1,6 +1,8 @@
 // The full time step of the race configuration, as `dem bench` times it (the
 // default schedule: fused at these sizes); step_two_passes the same steps as
-// two passes over all particles.
+// two passes over all particles. The counter pairs_across_middle counts the
+// force-list pairs whose members lie on either side of the middle block
+// boundary: what two threads exchange between their cores at every step.
 #include <string>
 
 #include "bench_registry.h"
@@ -8,6 +10,14 @@
 
 namespace dem::bench {
 namespace {
+
+std::size_t pairsAcrossMiddle(const System& system) {
+  const PairList& pairs = system.pairs();
+  const auto cut = static_cast<std::int32_t>(blockCount(system.particles().size()) / 2 * kBlockSize);
+  std::size_t across = 0;
+  for (std::size_t k = 0; k < pairs.size(); ++k) across += pairs.first[k] < cut && pairs.second[k] >= cut;
+  return across;
+}
 
 void stepBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads, bool two_passes) {
   useThreads(threads);
@@ -17,6 +27,8 @@ void stepBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads
   setParticleCounters(state, system.particles().size(), loop_s);
   state.counters["rebuilds"] = static_cast<double>(system.rebuildCount() - 1);
   state.counters["refreshes"] = static_cast<double>(system.refreshCount());
+  state.counters["pairs"] = static_cast<double>(system.pairs().size());
+  state.counters["pairs_across_middle"] = static_cast<double>(pairsAcrossMiddle(system));
 }
 
 }  // namespace
