@@ -39,7 +39,8 @@ namespace detail {
 // Each run, and each piece of a block's rows between runs, ends in a short
 // chunk (pair_forces.h): with a gap of 4 rows the reaching rows of a 15k
 // packing made so many that the pair loops took a fifth longer than in the
-// two passes; with 64, an eighth of a block, they take no longer.
+// two passes; with 64, an eighth of a block, the fused step there is as fast
+// as the two passes (docs/performance.md).
 inline constexpr std::size_t kEarlyRunGap = 64;
 
 // The runs of rows in [begin, end) that reach a particle at or after `end`,

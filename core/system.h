@@ -103,11 +103,12 @@ class System {
   // choice is one of speed only: by default (Automatic) the step is fused
   // from kFusedStepFromParticles particles on, and at any size on one thread.
   enum class StepSchedule { Automatic, TwoPasses, Fused };
-  // On a Zen 5 with 2 threads, fused was 6 % slower at 8k particles (a
-  // thread waits for its neighbour's rows that reach into its range, and the
-  // blocks are few), 4.5 % faster in the 12k cyclic case, 3 % faster at 15k,
-  // level at 30k and 6 % faster at 128k; on one thread, which waits for
-  // nobody, as fast or faster from 8k to 1M (docs/performance.md).
+  // On a Zen 5 with 2 threads, fused was 6 % slower at 8k particles
+  // (presumably as a thread waits for its neighbour's rows that reach into its
+  // range, over few blocks), level to 4.5 % faster in the 12k cyclic case, 3 %
+  // faster at 15k, within 2 % at 30k and 6 % faster at 128k; on one thread,
+  // which waits for nobody, as fast or faster from 8k to 1M
+  // (docs/performance.md).
   static constexpr std::size_t kFusedStepFromParticles = 10000;
   void setStepSchedule(StepSchedule schedule) { schedule_ = schedule; }
   // Whether the next step runs fused (on the threads omp_get_max_threads() gives).
