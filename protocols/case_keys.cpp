@@ -125,7 +125,8 @@ const KeySpec kKeys[] = {
      "Before cycling the caps are held fixed until sigma_v stops relaxing: accepted change of its 1000-step mean, "
      "relative to the consolidation stress."},
     {"consolidation.hold_tolerance", Quantity, D::Fraction, "5 %", kCyclicSimpleShear, 0, 1, true, false, "",
-     "A held sigma_v further than this from the consolidation stress is servoed back and held again (at once: it need not settle first)."},
+     "A held sigma_v further than this from the consolidation stress is servoed back and held again (at once: it need "
+     "not settle first)."},
     {"consolidation.hold_rounds", Integer, D::Dimensionless, "4", kCyclicSimpleShear, 1, 1000, false, false, "",
      "Holds at most before cycling; a last one that still relaxes out of the hold_tolerance band is an error."},
     {"consolidation.servo_relaxation", Quantity, D::Dimensionless, "0.5", kAllTests, 0, 1, true, false, "",
@@ -235,9 +236,13 @@ std::string keysMarkdown() {
       for (char c : k.choices) unit += c == '|' ? std::string(", ") : std::string(1, c);
     }
     if (k.kind == Text) unit = "text";
-    md << "| `" << k.path.substr(k.path.find('.') + 1) << "` | " << unit << " | "
-       << (k.default_text.empty() ? "**required**" : "`" + std::string(k.default_text) + "`") << " | "
-       << testsText(k.tests) << " | " << k.meaning << " |\n";
+    md << "| `" << k.path.substr(k.path.find('.') + 1) << "` | " << unit << " | ";
+    if (k.default_text.empty()) {
+      md << "**required**";
+    } else {
+      md << '`' << k.default_text << '`';
+    }
+    md << " | " << testsText(k.tests) << " | " << k.meaning << " |\n";
   }
   return md.str();
 }
