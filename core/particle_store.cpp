@@ -1,5 +1,6 @@
 #include "particle_store.h"
 
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -59,9 +60,12 @@ void ParticleStore::resize(std::size_t n) {
 std::size_t ParticleStore::add(const NewParticle& p, double mass_scale) {
   if (!(p.radius > 0.0)) throw std::invalid_argument("particle radius must be positive");
   if (!(p.density > 0.0)) throw std::invalid_argument("particle density must be positive");
+  if (next_id_ > std::numeric_limits<std::int32_t>::max())
+    throw std::length_error("a system holds particle ids below 2^31, and " + std::to_string(next_id_) +
+                            " particles have been created in this one");
   const std::size_t i = size();
   resize(i + 1);
-  ids_[i] = next_id_++;
+  ids_[i] = static_cast<std::int32_t>(next_id_++);
   flags_[i] = p.flags;
   setPosition(i, p.position);
   setVelocity(i, p.velocity);
@@ -139,7 +143,7 @@ void ParticleStore::permute(std::span<const std::int32_t> new_to_old) {
   gatherInto(mass_, new_to_old, scratch);
   AlignedVector<std::uint32_t> flag_scratch;
   gatherInto(flags_, new_to_old, flag_scratch);
-  AlignedVector<std::int64_t> id_scratch;
+  AlignedVector<std::int32_t> id_scratch;
   gatherInto(ids_, new_to_old, id_scratch);
 }
 

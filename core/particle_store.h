@@ -85,7 +85,7 @@ class ParticleStore {
 
   std::uint32_t* flags() { return flags_.data(); }
   const std::uint32_t* flags() const { return flags_.data(); }
-  const std::int64_t* ids() const { return ids_.data(); }
+  const std::int32_t* ids() const { return ids_.data(); }
 
   Eigen::Vector3d position(std::size_t i) const { return {pos(0)[i], pos(1)[i], pos(2)[i]}; }
   Eigen::Vector3d velocity(std::size_t i) const { return {vel(0)[i], vel(1)[i], vel(2)[i]}; }
@@ -101,9 +101,9 @@ class ParticleStore {
   static constexpr std::size_t kArrayCount = 4;
   const AlignedVector<double>& rawArray(std::size_t k) const;
   AlignedVector<std::uint32_t>& rawFlags() { return flags_; }
-  AlignedVector<std::int64_t>& rawIds() { return ids_; }
+  AlignedVector<std::int32_t>& rawIds() { return ids_; }
   const AlignedVector<std::uint32_t>& rawFlags() const { return flags_; }
-  const AlignedVector<std::int64_t>& rawIds() const { return ids_; }
+  const AlignedVector<std::int32_t>& rawIds() const { return ids_; }
   // The id the next added particle receives: a checkpoint keeps it, since ids
   // of deleted particles are never issued again.
   std::int64_t nextId() const { return next_id_; }
@@ -122,7 +122,9 @@ class ParticleStore {
   AlignedVector<double> position_, velocity_, spin_;  // kRecordWidth doubles a particle
   AlignedVector<double> mass_;
   AlignedVector<std::uint32_t> flags_;
-  AlignedVector<std::int64_t> ids_;
+  // Ids are held in 32 bits (4 bytes a particle less; add() refuses the 2^31st
+  // particle of a system), and written to files in 64.
+  AlignedVector<std::int32_t> ids_;
   std::int64_t next_id_ = 0;
 };
 

@@ -343,7 +343,8 @@ void saveSystemState(const System& s, StateWriter& out) {
     if (f.field == ParticleField::Flags) {
       out.writeBlock("particles.flags", p.flags(), sizeof(std::uint32_t), n);
     } else if (f.field == ParticleField::Id) {
-      out.writeBlock("particles.id", p.ids(), sizeof(std::int64_t), n);
+      const std::vector<std::int64_t> ids(p.ids(), p.ids() + n);  // 64 bits in the file
+      out.writeBlock("particles.id", ids.data(), sizeof(std::int64_t), n);
     } else {
       for (int c = 0; c < f.components; ++c)
         out.writeBlock(columnName(f, c), p.copyColumn(f.field, c).data(), sizeof(double), n);
@@ -398,7 +399,12 @@ void loadSystemState(System& s, StateReader& in) {
     if (f.field == ParticleField::Flags) {
       in.readVector("particles.flags", particles.rawFlags());
     } else if (f.field == ParticleField::Id) {
-      in.readVector("particles.id", particles.rawIds());
+      std::vector<std::int64_t> ids;  // 64 bits in the file, below 2^31 in memory
+      in.readVector("particles.id", ids);
+      for (const std::int64_t id : ids)
+        if (id < 0 || id > std::numeric_limits<std::int32_t>::max())
+          throw StateError("particle id " + std::to_string(id) + " is not in [0, 2^31)");
+      particles.rawIds().assign(ids.begin(), ids.end());
     } else {
       for (int c = 0; c < f.components; ++c) {
         columns.push_back({&f, c, {}});

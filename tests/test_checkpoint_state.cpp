@@ -450,7 +450,7 @@ TEST(CheckpointState, ResumedRunAfterDeletionsIsBitwiseTheUninterruptedOne) {
   // The particle with the highest id goes too: only the saved next id keeps it from being issued again.
   std::int64_t highest = 0;
   for (std::size_t i = 0; i < original.particles().size(); ++i)
-    highest = std::max(highest, original.particles().ids()[i]);
+    highest = std::max<std::int64_t>(highest, original.particles().ids()[i]);
   std::vector<std::int64_t> second = doomed(53, 7);
   second.push_back(highest);
   original.removeParticles(second);

@@ -1,6 +1,10 @@
 // The particle store: schema, derived fields, ids through reordering and deletion.
 #include <gtest/gtest.h>
 
+#include <limits>
+#include <stdexcept>
+#include <string>
+
 #include "measurements.h"
 #include "test_support.h"
 
@@ -84,6 +88,22 @@ TEST(ParticleStore, RejectsNonPositiveRadius) {
   ParticleStore store;
   EXPECT_THROW(store.add({Eigen::Vector3d::Zero(), -1e-4, kDensity}), std::invalid_argument);
   EXPECT_THROW(store.add({Eigen::Vector3d::Zero(), 1e-4, 0.0}), std::invalid_argument);
+}
+
+// Ids are held in 32 bits: the particle that would get id 2^31 is refused,
+// with a message, and the store is left as it was.
+TEST(ParticleStore, RefusesAParticleBeyondTheLastId) {
+  ParticleStore store;
+  store.setNextId(std::numeric_limits<std::int32_t>::max());
+  store.add({.radius = 1e-4, .density = 2650.0});
+  EXPECT_EQ(store.ids()[0], std::numeric_limits<std::int32_t>::max());
+  try {
+    store.add({.radius = 1e-4, .density = 2650.0});
+    FAIL() << "a particle beyond id 2^31 - 1 was added";
+  } catch (const std::length_error& e) {
+    EXPECT_NE(std::string(e.what()).find("2^31"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(store.size(), 1u);
 }
 
 TEST(ParticleStore, PermuteMovesEveryFieldAndDeletesTheRest) {
