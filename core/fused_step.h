@@ -22,10 +22,13 @@
 
 #include <algorithm>
 #include <atomic>
+#include <cassert>
 #include <cstdint>
 #include <utility>
 #include <vector>
 
+#include "fused_loop.h"
+#include "handed_results.h"
 #include "pair_forces.h"
 #include "parallel.h"
 #include "particle_update.h"
@@ -101,19 +104,41 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
       reaching.list_serial = pairs.serial, reaching.begin = range_begin, reaching.end = range_end;
     }
     const auto& early = reaching.runs;
+    const auto sign = [call](FusedLoop::Done& d) {
+      std::atomic_ref<std::uint64_t>(d.call).store(call, std::memory_order_release);
+    };
+    const auto signed_ = [call](FusedLoop::Done& d) {
+      return std::atomic_ref<std::uint64_t>(d.call).load(std::memory_order_acquire) == call;
+    };
+    // Which slots of earlier threads this thread's particles gather, kept
+    // like the reaching rows (found while the earlier threads compute theirs).
+    HandedResults& handed = loop.handed[static_cast<std::size_t>(t)];
+    if (t > 0 && !handed.foundFor(pairs.serial, range_begin, range_end))
+      handed.find(pairs.slots(), pairs.serial, range_begin, range_end);
+    sign(loop.found[static_cast<std::size_t>(t)]);
     for (const auto& [begin, end] : early) pairRows(begin, end);
-    std::atomic_ref<std::uint64_t>(loop.done[static_cast<std::size_t>(t)].call).store(call, std::memory_order_release);
+    // Their results to every later thread that gathers them, then the sign
+    // that they and the reaching rows are done (a release: the copies are
+    // seen before it).
+    for (int u = t + 1; u < team; ++u) {
+      FusedLoop::Done& found = loop.found[static_cast<std::size_t>(u)];
+      while (!signed_(found)) __builtin_ia32_pause();
+      loop.handed[static_cast<std::size_t>(u)].copyFrom(pv.out, row[range_begin], row[range_end]);
+    }
+    sign(loop.done[static_cast<std::size_t>(t)]);
 
     // Then block by block: a block's remaining rows, then its particles, which
     // wait (while later blocks' rows are computed) until every earlier thread
     // has computed its reaching rows.
     const auto earlierDone = [&] {
       for (int u = 0; u < t; ++u)
-        if (std::atomic_ref<std::uint64_t>(loop.done[static_cast<std::size_t>(u)].call)
-                .load(std::memory_order_acquire) != call)
-          return false;
+        if (!signed_(loop.done[static_cast<std::size_t>(u)])) return false;
       return true;
     };
+    // The gather reads the handed copies, in turn, for the slots of earlier threads.
+    detail::ParticleKernelView own_view = v;
+    const PairResult* handed_next = handed.result.data();
+    if (t > 0) own_view.slots.handed_below = handed.below, own_view.slots.handed_next = &handed_next;
     bool may_move = t == 0;
     double max_d2 = 0.0;
     auto next_early = early.begin();
@@ -134,7 +159,7 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
         ++pairs_next;
       } else if (may_move) {
         const std::size_t begin = move_next * kBlockSize, end = std::min(n, begin + kBlockSize);
-        max_d2 = std::max(max_d2, detail::particleBlock(law, motion, walls, wall_contacts, v, begin, end));
+        max_d2 = std::max(max_d2, detail::particleBlock(law, motion, walls, wall_contacts, own_view, begin, end));
         ++move_next;
       } else {
         const double wait_start = omp_get_wtime();
@@ -143,6 +168,7 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
         may_move = true;
       }
     }
+    assert(t == 0 || handed_next == handed.result.data() + handed.result.size());
     loop.max_d2[static_cast<std::size_t>(t)] = max_d2;
     // The split learns from each thread's own work, not from its waits.
     if (team == threads) {

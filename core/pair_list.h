@@ -41,6 +41,21 @@ struct SlotView {
   const std::int32_t *row, *partner_start, *partner_slot;
   const PairResult* slot;
   const std::int32_t *first, *second;  // the members of each slot
+  // A thread of the fused step reads the partner slots below handed_below
+  // (rows of earlier threads) not where they lie but from the copies handed
+  // to it (handed_results.h), in turn: *handed_next is the next, and moves on.
+  std::int32_t handed_below = 0;
+  const PairResult** handed_next = nullptr;
+
+  // Where partner slot k's result is read, given the next handed copy h;
+  // moves h on past it if it was handed. A select, not a branch: a
+  // particle's handed slots are its first few, a random number.
+  const PairResult* partnerResult(std::int32_t k, const PairResult*& h) const {
+    const bool handed = k < handed_below;
+    const PairResult* at = handed ? h : slot + k;
+    h += handed;
+    return at;
+  }
 
   // Adds particle i's pair forces to f (N) and their arms to a (N; times the
   // radius: torque), own slots first, then partner slots, each ascending.
@@ -61,9 +76,16 @@ struct SlotView {
     }
     // As second member: minus the force, plus the arm.
     const Two minus = {-1.0, -1.0}, minus_plus = {-1.0, 1.0};
-    for (std::int32_t s = partner_start[i]; s < partner_start[i + 1]; ++s) {
-      const double* r = slot[partner_slot[s]].force;
+    const auto subtract = [&](const double* r) {
       s01 += minus * load(r), s2a0 += minus_plus * load(r + 2), sa12 += load(r + 4);
+    };
+    if (handed_next) {
+      const PairResult* h = *handed_next;
+      for (std::int32_t s = partner_start[i]; s < partner_start[i + 1]; ++s)
+        subtract(partnerResult(partner_slot[s], h)->force);
+      *handed_next = h;
+    } else {
+      for (std::int32_t s = partner_start[i]; s < partner_start[i + 1]; ++s) subtract(slot[partner_slot[s]].force);
     }
     f[0] = s01[0], f[1] = s01[1], f[2] = s2a0[0];
     a[0] = s2a0[1], a[1] = sa12[0], a[2] = sa12[1];

@@ -94,34 +94,6 @@ struct SteadyLoop {
   std::vector<double> partial;
 };
 
-// The fused step's loop (fused_step.h): its split of the particle blocks;
-// each thread's runs of rows that reach a later thread's particles, kept while
-// the force list and the thread's range stay; each thread's sign that it has
-// computed them this call; each thread's largest displacement.
-struct FusedLoop {
-  struct Reaching {
-    std::uint64_t list_serial = 0;                          // PairList::serial the runs were found in (0: none)
-    std::size_t begin = 0, end = 0;                         // the thread's range searched; a row reaches past `end`
-    std::vector<std::pair<std::size_t, std::size_t>> runs;  // [begin, end) rows
-  };
-  struct alignas(64) Done {  // a cache line each: threads poll the others'
-    std::uint64_t call = 0;
-  };
-  BlockSplit split;
-  std::vector<Reaching> reaching;  // [thread]
-  std::vector<Done> done;          // [thread]: the call whose reaching rows it has computed
-  std::vector<double> max_d2;      // [thread], m^2
-  std::uint64_t calls = 0;
-
-  void prepare(int threads) {
-    const auto count = static_cast<std::size_t>(threads);
-    split.prepare(threads);
-    if (reaching.size() < count) reaching.resize(count);
-    if (done.size() < count) done.resize(count);
-    max_d2.assign(count, 0.0);
-  }
-};
-
 // Calls body(begin, end) for every block of [0, n), in parallel.
 template <class Body>
 void forEachBlock(std::size_t n, Body&& body) {

@@ -210,6 +210,7 @@ inline double advanceParticles(const MotionParams& motion, const ParticleKernelV
 inline void prefetchPartnerSlots(const SlotView& v, std::size_t begin, std::size_t end) {
   for (std::int32_t q = v.partner_start[begin]; q < v.partner_start[end]; ++q) {
     const std::int32_t k = v.partner_slot[q];
+    if (k < v.handed_below) continue;  // read from its handed copy: its line is another core's
     const char* slot = reinterpret_cast<const char*>(v.slot + k);
     __builtin_prefetch(slot), __builtin_prefetch(slot + sizeof(PairResult) - 1), __builtin_prefetch(v.second + k);
   }

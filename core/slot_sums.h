@@ -41,12 +41,13 @@ struct BlockSlotSums {
 namespace detail {
 
 // For q in [from, to): adds (or, kPartner, subtracts the force and adds the
-// arm of) the slot slot_of(q) to the sum of particle owner_of(q) - begin.
+// arm of) the slot slot_of(q) to the sum of particle owner_of(q) - begin; a
+// partner slot read where SlotView::partnerResult says.
 // Entries of one particle are consecutive. A particle's sum starts from its
 // start copy; particles without an entry keep theirs. (Two interleaved
 // ranges, to overlap two chains of additions, were no faster on a Zen 5.)
-template <bool kPartner, class SlotOf, class OwnerOf>
-void segmentedSlotSum(const PairResult* slot, std::size_t from, std::size_t to, SlotOf slot_of, OwnerOf owner_of,
+template <bool kPartner, bool kHanded, class SlotOf, class OwnerOf>
+void segmentedSlotSum(const SlotView& v, std::size_t from, std::size_t to, SlotOf slot_of, OwnerOf owner_of,
                       std::size_t begin, BlockSlotSums& out) {
   // The second member's force lanes change sign (an exact flip of the sign
   // bit, off the chain of additions); its arm lane does not.
@@ -54,9 +55,13 @@ void segmentedSlotSum(const PairResult* slot, std::size_t from, std::size_t to, 
   Record low = {0.0, 0.0, 0.0, 0.0};  // f0, f1, f2, a0
   HalfRecord high = {0.0, 0.0};       // a1, a2
   std::size_t previous = SIZE_MAX;    // the particle of the last entry
+  static_assert(kPartner || !kHanded, "only partner slots are handed");
+  const PairResult* h = kHanded ? *v.handed_next : nullptr;
   for (std::size_t q = from; q < to; ++q) {
     const std::size_t m = static_cast<std::size_t>(owner_of(q)) - begin;
-    const double* r = slot[slot_of(q)].force;  // force[3] then arm[3], contiguous
+    const std::int32_t k = slot_of(q);
+    // force[3] then arm[3], contiguous
+    const double* r = kHanded ? v.partnerResult(k, h)->force : v.slot[k].force;
     const std::int64_t same = -static_cast<std::int64_t>(m == previous);
     const double* s = out.start(m);
     low = select(RecordMask{} + same, low, loadRecord(s));
@@ -67,6 +72,7 @@ void segmentedSlotSum(const PairResult* slot, std::size_t from, std::size_t to, 
     storeHalfRecord(out.sum(m) + 4, high);
     previous = m;
   }
+  if (kHanded) *v.handed_next = h;
 }
 
 // Each sum into its start copy.
@@ -89,15 +95,21 @@ inline void sumSlotsOfBlock(const SlotView& v, std::size_t begin, std::size_t en
   const auto at = [](const std::int32_t* offsets, std::size_t i) { return static_cast<std::size_t>(offsets[i]); };
   // Own slots: slot q belongs to first[q].
   detail::copySumsToStarts(out, count);
-  detail::segmentedSlotSum<false>(
-      v.slot, at(v.row, begin), at(v.row, end), [](std::size_t q) { return q; },
+  detail::segmentedSlotSum<false, false>(
+      v, at(v.row, begin), at(v.row, end), [](std::size_t q) { return static_cast<std::int32_t>(q); },
       [&v](std::size_t q) { return v.first[q]; }, begin, out);
   // Partner slots: entry q is the slot partner_slot[q], whose second member owns it.
   detail::copySumsToStarts(out, count);
-  detail::segmentedSlotSum<true>(
-      v.slot, at(v.partner_start, begin), at(v.partner_start, end),
-      [&v](std::size_t q) { return static_cast<std::size_t>(v.partner_slot[q]); },
-      [&v](std::size_t q) { return v.second[v.partner_slot[q]]; }, begin, out);
+  const auto partners = [&]<bool kHanded> {
+    detail::segmentedSlotSum<true, kHanded>(
+        v, at(v.partner_start, begin), at(v.partner_start, end), [&v](std::size_t q) { return v.partner_slot[q]; },
+        [&v](std::size_t q) { return v.second[v.partner_slot[q]]; }, begin, out);
+  };
+  if (v.handed_next) {
+    partners.template operator()<true>();
+  } else {
+    partners.template operator()<false>();
+  }
 }
 
 }  // namespace dem

@@ -320,6 +320,8 @@ std::vector<MemoryPart> System::memoryBreakdown() const {
                    bytesOf(wall_contacts_.stiffness) + bytesOf(wall_contacts_.normal_force) +
                    bytesOf(wall_contacts_.block_totals);
   for (const auto& h : wall_contacts_.history) wall_contacts += bytesOf(h);
+  std::size_t handed_results = 0;
+  for (const HandedResults& h : fused_loop_.handed) handed_results += bytesOf(h.slot) + bytesOf(h.result);
   for (int c = 0; c < 3; ++c) {
     wall_contacts += bytesOf(wall_contacts_.force[c]) + bytesOf(wall_contacts_.moment[c]);
     positions_at_builds += bytesOf(built_at_.search[c]) + bytesOf(built_at_.refresh_offset[c]);
@@ -334,6 +336,7 @@ std::vector<MemoryPart> System::memoryBreakdown() const {
       {"wall_contacts", wall_contacts},
       {"positions_at_builds", positions_at_builds},
       {"index_at_build", bytesOf(index_at_build_)},
+      {"handed_results", handed_results},
   };
 }
 

@@ -14,6 +14,7 @@
 
 #include "cell_grid.h"
 #include "contact_laws.h"
+#include "fused_loop.h"
 #include "integrator.h"
 #include "pair_list.h"
 #include "particle_store.h"

@@ -32,7 +32,7 @@ static_assert(sizeof(WallContactList) == 288, "WallContactList changed: save and
 // order of the work. Neither has any effect on the results. PairList::serial
 // is not saved either: a loaded list is a new list, with a new serial; nor
 // WallContactList::block_totals, rewritten by every pass before it is read.)
-static_assert(sizeof(System) == 1560,
+static_assert(sizeof(System) == 1608,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 

@@ -21,6 +21,7 @@ struct Snapshot {
   std::vector<double> wall_forces;
   std::size_t contacts = 0;
   std::uint64_t rebuilds = 0;
+  std::size_t handed_bytes = 0;  // what the fused step keeps of the results it hands between threads
 };
 
 // About 3400 frictional spheres in a box whose lid descends and shears, with
@@ -50,6 +51,8 @@ Snapshot runPacking(int threads, bool fused_passes = false) {
     for (int c = 0; c < 3; ++c) snap.wall_forces.push_back(w.force[c]);
   snap.contacts = coordination(s).contacts;
   snap.rebuilds = s.rebuildCount();
+  for (const MemoryPart& part : s.memoryBreakdown())
+    if (part.what == "handed_results") snap.handed_bytes = part.bytes;
   omp_set_num_threads(omp_get_num_procs());
   return snap;
 }
@@ -75,7 +78,8 @@ TEST(Determinism, SameResultsBitForBitOn1And2And4Threads) {
 
 // The fused step (pair forces and motion block by block, each thread's rows
 // that reach a later thread's particles computed first) against the two
-// passes over all particles: the same bits, whichever runs on how many threads.
+// passes over all particles: the same bits, whichever runs on how many threads,
+// the gathering threads reading the cut's results from their handed copies.
 // It fails when the reaching rows are left to their blocks.
 TEST(Determinism, FusedPassesGiveTheBitsOfTwoPasses) {
   const Snapshot two_passes = runPacking(1, false);
@@ -85,6 +89,8 @@ TEST(Determinism, FusedPassesGiveTheBitsOfTwoPasses) {
     EXPECT_TRUE(bitwiseEqual(two_passes.state, fused.state)) << threads << " threads";
     EXPECT_TRUE(bitwiseEqual(two_passes.forces, fused.forces)) << threads << " threads";
     EXPECT_TRUE(bitwiseEqual(two_passes.wall_forces, fused.wall_forces)) << threads << " threads";
+    // Beyond one thread the pairs across the cut were handed over (handed_results.h).
+    EXPECT_EQ(fused.handed_bytes > 0, threads > 1) << threads << " threads";
   }
   EXPECT_TRUE(bitwiseEqual(two_passes.state, runPacking(2, false).state)) << "two passes, 2 threads";
 }

@@ -1,11 +1,14 @@
 // The particle pass's flat segmented sum of a block's slots (slot_sums.h)
-// against SlotView::accumulate, particle by particle, bit for bit.
+// against SlotView::accumulate, particle by particle, bit for bit; and both
+// reading the slots of earlier threads from their handed copies
+// (handed_results.h).
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cstring>
 #include <random>
 
+#include "handed_results.h"
 #include "pair_list.h"
 #include "slot_sums.h"
 
@@ -81,4 +84,85 @@ TEST(SlotSums, EachParticleOfABlockGetsTheBitsOfItsOwnAccumulation) {
     }
   }
   EXPECT_GT(checked_rows, n / 2);  // most particles have slots of both kinds
+}
+
+namespace {
+constexpr std::size_t kRangeBegin = 400, kRangeEnd = 700;  // a gathering thread's particles
+
+bool sameBits(const double* a, const double* b, std::size_t n) { return std::memcmp(a, b, n * sizeof(double)) == 0; }
+}  // namespace
+
+// The handed slots of a range: the partner slots of its particles that lie in
+// rows before the range, particle by particle, each particle's ascending.
+TEST(HandedResults, AreTheEarlierRowsSlotsOfARangeInGatherOrder) {
+  std::mt19937_64 rng(11);
+  const PairList list = randomPairList(1000, rng);
+  const SlotView view = list.slots();
+  std::vector<std::int32_t> expected;
+  for (std::size_t j = kRangeBegin; j < kRangeEnd; ++j)
+    for (std::int32_t q = list.partner_start[j]; q < list.partner_start[j + 1]; ++q)
+      if (static_cast<std::size_t>(list.first[static_cast<std::size_t>(list.partner_slot[q])]) < kRangeBegin)
+        expected.push_back(list.partner_slot[q]);
+  ASSERT_GT(expected.size(), 100u);  // pairs reach up to 300 particles: many cross the range's start
+  HandedResults handed;
+  handed.find(view, list.serial, kRangeBegin, kRangeEnd);
+  EXPECT_EQ(std::vector<std::int32_t>(handed.slot.begin(), handed.slot.end()), expected);
+  EXPECT_EQ(handed.below, list.row_start[kRangeBegin]);
+  EXPECT_TRUE(handed.foundFor(list.serial, kRangeBegin, kRangeEnd));
+  EXPECT_FALSE(handed.foundFor(list.serial, kRangeBegin + 1, kRangeEnd));
+  EXPECT_FALSE(handed.foundFor(list.serial + 1, kRangeBegin, kRangeEnd));
+
+  // Two earlier threads hand over the results of their own rows: each copies
+  // only those, bit for bit.
+  const std::int32_t middle = list.row_start[200];
+  for (PairResult& r : handed.result) r = PairResult{{NAN, NAN, NAN}, {NAN, NAN, NAN}};
+  handed.copyFrom(list.result.data(), 0, middle);
+  for (std::size_t c = 0; c < handed.slot.size(); ++c) {
+    const std::int32_t k = handed.slot[c];
+    EXPECT_EQ(sameBits(handed.result[c].force, list.result[static_cast<std::size_t>(k)].force, 6), k < middle) << c;
+  }
+  handed.copyFrom(list.result.data(), middle, handed.below);
+  for (std::size_t c = 0; c < handed.slot.size(); ++c)
+    EXPECT_TRUE(sameBits(handed.result[c].force, list.result[static_cast<std::size_t>(handed.slot[c])].force, 6)) << c;
+}
+
+// Both sums of the gather, reading the handed slots from their copies, give
+// the bits of reading them where they lie; they do not read them there (the
+// list's own copies are spoilt first), and they use up every copy.
+TEST(HandedResults, TheGatherSumsTheCopiesWithTheBitsOfTheSlots) {
+  std::mt19937_64 rng(13);
+  PairList list = randomPairList(1000, rng);
+  const PairList untouched = list;
+  HandedResults handed;
+  handed.find(list.slots(), list.serial, kRangeBegin, kRangeEnd);
+  handed.copyFrom(list.result.data(), 0, handed.below);
+  for (const std::int32_t k : handed.slot) list.result[static_cast<std::size_t>(k)].force[0] = NAN;
+  const SlotView plain = untouched.slots();
+  SlotView from_copies = list.slots();
+  const PairResult* next = handed.result.data();
+  from_copies.handed_below = handed.below, from_copies.handed_next = &next;
+  for (bool segmented : {false, true}) {
+    next = handed.result.data();
+    for (std::size_t begin = kRangeBegin; begin < kRangeEnd; begin += kSlotSumBlock) {
+      const std::size_t end = std::min(kRangeEnd, begin + kSlotSumBlock);
+      BlockSlotSums sums, expected;
+      for (std::size_t m = 0; m < end - begin; ++m) {
+        const double start[8] = {1.0, -2.0, 0.25, 0.0, 0.0, 0.0, 0.0, 0.0};
+        std::memcpy(sums.sum(m), start, sizeof start), std::memcpy(expected.sum(m), start, sizeof start);
+      }
+      if (segmented) {
+        sumSlotsOfBlock(from_copies, begin, end, sums);
+        sumSlotsOfBlock(plain, begin, end, expected);
+      } else {
+        for (std::size_t i = begin; i < end; ++i) {
+          double *s = sums.sum(i - begin), *x = expected.sum(i - begin);
+          from_copies.accumulate(i, s, s + 3);
+          plain.accumulate(i, x, x + 3);
+        }
+      }
+      for (std::size_t m = 0; m < end - begin; ++m)
+        EXPECT_TRUE(sameBits(sums.sum(m), expected.sum(m), 6)) << (segmented ? "segmented, " : "row by row, ") << m;
+    }
+    EXPECT_EQ(next, handed.result.data() + handed.result.size()) << (segmented ? "segmented" : "row by row");
+  }
 }
