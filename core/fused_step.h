@@ -65,6 +65,13 @@ inline void findReachingRows(const std::int32_t* row, const std::int32_t* second
 
 }  // namespace detail
 
+// Up to this many particles the threads hand the results across their cut
+// over (handed_results.h). On a Zen 5 whose cores were 290-390 ns apart the
+// race's 15k and 30k and the sweep's 32k ran 4-10 % faster a step for it,
+// 128k level, and 1M 3.5 % slower, its 26k handed results a buffer of 1.25 MB
+// whose lines cost more than reading the slots where they lie.
+inline constexpr std::size_t kHandedResultsUpToParticles = 65536;
+
 // One step's forces and motion; returns the largest squared displacement since
 // the last build, m^2.
 template <class Law>
@@ -80,6 +87,7 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
   const int threads = omp_get_max_threads();
   loop.prepare(threads);
   const std::uint64_t call = ++loop.calls;
+  const bool hand_over = n <= kHandedResultsUpToParticles;
   bool timed = true;
 #pragma omp parallel
   {
@@ -107,22 +115,25 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
     const auto sign = [call](FusedLoop::Done& d) {
       std::atomic_ref<std::uint64_t>(d.call).store(call, std::memory_order_release);
     };
-    const auto signed_ = [call](FusedLoop::Done& d) {
+    const auto isSigned = [call](FusedLoop::Done& d) {
       return std::atomic_ref<std::uint64_t>(d.call).load(std::memory_order_acquire) == call;
     };
     // Which slots of earlier threads this thread's particles gather, kept
     // like the reaching rows (found while the earlier threads compute theirs).
     HandedResults& handed = loop.handed[static_cast<std::size_t>(t)];
-    if (t > 0 && !handed.foundFor(pairs.serial, range_begin, range_end))
+    if (!hand_over) {
+      if (handed.list_serial != 0) handed = HandedResults{};  // gives its memory back
+    } else if (t > 0 && !handed.foundFor(pairs.serial, range_begin, range_end)) {
       handed.find(pairs.slots(), pairs.serial, range_begin, range_end);
+    }
     sign(loop.found[static_cast<std::size_t>(t)]);
     for (const auto& [begin, end] : early) pairRows(begin, end);
     // Their results to every later thread that gathers them, then the sign
     // that they and the reaching rows are done (a release: the copies are
     // seen before it).
-    for (int u = t + 1; u < team; ++u) {
+    for (int u = t + 1; hand_over && u < team; ++u) {
       FusedLoop::Done& found = loop.found[static_cast<std::size_t>(u)];
-      while (!signed_(found)) __builtin_ia32_pause();
+      while (!isSigned(found)) __builtin_ia32_pause();
       loop.handed[static_cast<std::size_t>(u)].copyFrom(pv.out, row[range_begin], row[range_end]);
     }
     sign(loop.done[static_cast<std::size_t>(t)]);
@@ -132,13 +143,13 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
     // has computed its reaching rows.
     const auto earlierDone = [&] {
       for (int u = 0; u < t; ++u)
-        if (!signed_(loop.done[static_cast<std::size_t>(u)])) return false;
+        if (!isSigned(loop.done[static_cast<std::size_t>(u)])) return false;
       return true;
     };
     // The gather reads the handed copies, in turn, for the slots of earlier threads.
     detail::ParticleKernelView own_view = v;
     const PairResult* handed_next = handed.result.data();
-    if (t > 0) own_view.slots.handed_below = handed.below, own_view.slots.handed_next = &handed_next;
+    if (hand_over && t > 0) own_view.slots.handed_below = handed.below, own_view.slots.handed_next = &handed_next;
     bool may_move = t == 0;
     double max_d2 = 0.0;
     auto next_early = early.begin();
