@@ -8,10 +8,12 @@
 // belongs to an earlier thread's range; and no later pair reads this block's
 // records. Those cross pairs are computed first: each thread begins with the
 // rows of its range that reach past its end (a row ascends in its second
-// member, so its last slot tells) and then says so. A thread moves no particle
-// before every earlier thread has said so; until then it computes the pairs of
-// its next blocks, which read only its own particles. After that no thread
-// reads another's particles, and each moves a block as soon as its rows are done.
+// member, so its last slot tells), up to kHandedResultsUpToParticles hands the
+// results of those pairs to the threads that gather them (handed_results.h),
+// and then says so. A thread moves no particle before every earlier thread has
+// said so; until then it computes the pairs of its next blocks, which read only
+// its own particles. After that no thread reads another's particles, and each
+// moves a block as soon as its rows are done.
 //
 // The bits are those of the two passes: every pair and every particle is
 // computed by the same kernels, each particle's slots summed in the same

@@ -9,7 +9,7 @@
 // results into a buffer of the gathering thread, packed in the order that
 // thread's gather reads them: the slot lines stay in their writer's cache, and
 // only the buffer's lines cross. (Streaming stores into the buffer were no
-// faster there, and slower while the cores were near.)
+// faster there, and a variant with them 5 % slower while the cores were near.)
 //
 // Thread t's handed results are the partner slots of its particles that lie
 // in earlier threads' rows (below row_start of its first particle), in gather
