@@ -11,6 +11,41 @@
 
 namespace dem {
 
+// Whether the fused step hands the results across its cut over
+// (handed_results.h). Which is faster depends on how far apart the cores are:
+// on a Zen 5 whose cores were 260-400 ns apart a round trip it took the race's
+// 15k step on 2 threads from 22.6 to 20.1 ns, while they were 57-72 ns apart
+// it made it 4 % slower. The bits are the same either way, so the step times
+// both now and then and keeps the faster, as the machine changes under it.
+class HandOverChoice {
+ public:
+  static constexpr std::uint64_t kPeriod = 1024;  // calls from one trial to the next
+  static constexpr std::uint64_t kTrial = 32;     // calls each way in a trial
+  static constexpr std::uint64_t kSettle = 8;     // of which the first are not timed: the caches settle
+
+  // Whether call number `call` hands over: the first kTrial calls of each
+  // period do, the next kTrial do not, the rest as the last trial chose.
+  bool handsOver(std::uint64_t call) const {
+    const std::uint64_t phase = call % kPeriod;
+    return phase < kTrial ? true : phase < 2 * kTrial ? false : hand_over_;
+  }
+  // Call `call` took `seconds`; the last call of a trial makes the choice.
+  void record(std::uint64_t call, double seconds) {
+    const std::uint64_t phase = call % kPeriod;
+    if (phase >= 2 * kTrial || phase % kTrial < kSettle) return;
+    (phase < kTrial ? with_ : without_) += seconds;
+    if (phase == 2 * kTrial - 1) {
+      hand_over_ = with_ <= without_;
+      with_ = without_ = 0.0;
+    }
+  }
+  bool chosen() const { return hand_over_; }
+
+ private:
+  bool hand_over_ = true;
+  double with_ = 0.0, without_ = 0.0;  // seconds of this trial's timed calls each way
+};
+
 // The fused step's loop (fused_step.h): its split of the particle blocks;
 // each thread's runs of rows that reach a later thread's particles, and its
 // handed results (handed_results.h), both kept while the force list and the
@@ -26,6 +61,7 @@ struct FusedLoop {
     std::uint64_t call = 0;
   };
   BlockSplit split;
+  HandOverChoice hand_over;
   std::vector<Reaching> reaching;     // [thread]
   std::vector<HandedResults> handed;  // [thread]: the copies of earlier threads' slots it gathers
   std::vector<Done> found;            // [thread]: the call for which its handed slots are found

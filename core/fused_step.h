@@ -89,7 +89,11 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
   const int threads = omp_get_max_threads();
   loop.prepare(threads);
   const std::uint64_t call = ++loop.calls;
-  const bool hand_over = n <= kHandedResultsUpToParticles;
+  // Handed over where the size allows and the last trial found it faster
+  // (HandOverChoice); the copies are kept while not.
+  const bool may_hand_over = n <= kHandedResultsUpToParticles && threads > 1;
+  const bool hand_over = may_hand_over && loop.hand_over.handsOver(call);
+  const double call_start = omp_get_wtime();
   bool timed = true;
 #pragma omp parallel
   {
@@ -123,9 +127,9 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
     // Which slots of earlier threads this thread's particles gather, kept
     // like the reaching rows (found while the earlier threads compute theirs).
     HandedResults& handed = loop.handed[static_cast<std::size_t>(t)];
-    if (!hand_over) {
+    if (!may_hand_over) {
       if (handed.list_serial != 0) handed = HandedResults{};  // gives its memory back
-    } else if (t > 0 && !handed.foundFor(pairs.serial, range_begin, range_end)) {
+    } else if (hand_over && t > 0 && !handed.foundFor(pairs.serial, range_begin, range_end)) {
       handed.find(pairs.slots(), pairs.serial, range_begin, range_end);
     }
     sign(loop.found[static_cast<std::size_t>(t)]);
@@ -190,7 +194,10 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
       timed = false;  // a smaller team than asked for (nested, or limited): no lesson
     }
   }
-  if (threads > 1 && timed) loop.split.rebalance(threads, blocks);
+  if (threads > 1 && timed) {
+    loop.split.rebalance(threads, blocks);
+    if (may_hand_over) loop.hand_over.record(call, omp_get_wtime() - call_start);
+  }
   return *std::max_element(loop.max_d2.begin(), loop.max_d2.end());
 }
 

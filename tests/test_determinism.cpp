@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "fused_loop.h"
 #include "fused_step.h"
 #include "measurements.h"
 #include "parallel.h"
@@ -159,6 +160,37 @@ TEST(FusedStep, TheDefaultScheduleFusesLargeSystemsAndSingleThreads) {
   EXPECT_TRUE(big.fusedPasses());
   big.setStepSchedule(System::StepSchedule::TwoPasses);
   EXPECT_FALSE(big.fusedPasses());
+}
+
+// The fused step times both ways of passing the cut's results (handed over or
+// read where they lie) in a trial each period and keeps the faster; the
+// first calls of each way settle the caches and are not counted.
+TEST(HandOverChoice, KeepsTheWayItsLastTrialFoundFaster) {
+  using C = HandOverChoice;
+  const auto runPeriod = [](C& choice, std::uint64_t period, double with_s, double without_s) {
+    for (std::uint64_t phase = 0; phase < C::kPeriod; ++phase) {
+      const std::uint64_t call = period * C::kPeriod + phase;
+      const bool hands_over = choice.handsOver(call);
+      const bool expected = phase < C::kTrial ? true : phase < 2 * C::kTrial ? false : choice.chosen();
+      EXPECT_EQ(hands_over, expected) << phase;
+      // The settling calls of each way are slow, whichever it is.
+      const double settle = phase % C::kTrial < C::kSettle && phase < 2 * C::kTrial ? 1.0 : 0.0;
+      choice.record(call, (hands_over ? with_s : without_s) + settle);
+    }
+  };
+  C choice;
+  EXPECT_TRUE(choice.chosen());  // before any trial: hand over
+  runPeriod(choice, 0, 2.0e-4, 1.8e-4);
+  EXPECT_FALSE(choice.chosen());  // reading them where they lie was faster
+  runPeriod(choice, 1, 2.0e-4, 2.3e-4);
+  EXPECT_TRUE(choice.chosen());  // the machine changed: handing over is faster again
+  // A settling call ten times slower than the rest does not sway it.
+  C settled;
+  for (std::uint64_t call = 0; call < 2 * C::kTrial; ++call) {
+    const bool settling = call % C::kTrial < C::kSettle;
+    settled.record(call, settled.handsOver(call) ? (settling ? 2e-3 : 1.9e-4) : 2.0e-4);
+  }
+  EXPECT_TRUE(settled.chosen());
 }
 
 // The step's split of blocks between threads follows the threads' speed.
