@@ -185,7 +185,8 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
         may_move = true;
       }
     }
-    assert(t == 0 || handed_next == handed.result.data() + handed.result.size());
+    // A thread that gathered copies used every one of them.
+    assert(!hand_over || t == 0 || handed_next == handed.result.data() + handed.result.size());
     loop.max_d2[static_cast<std::size_t>(t)] = max_d2;
     // The split learns from each thread's own work, not from its waits.
     if (team == threads) {

@@ -29,8 +29,8 @@ static_assert(sizeof(PairList) == 176, "PairList changed: save and load the new 
 static_assert(sizeof(WallContactList) == 288, "WallContactList changed: save and load the new array below");
 // (pair_loop_, particle_loop_ and fused_loop_ are not saved: a split of the
 // work between threads and whether to hand results over, learnt again in a
-// few steps; nor is schedule_, an
-// order of the work. Neither has any effect on the results. PairList::serial
+// few steps; nor is schedule_, an order of the work. Neither has any effect
+// on the results. PairList::serial
 // is not saved either: a loaded list is a new list, with a new serial; nor
 // WallContactList::block_totals, rewritten by every pass before it is read.)
 static_assert(sizeof(System) == 1632,
