@@ -30,20 +30,28 @@ class HandOverChoice {
     return phase < kTrial ? true : phase < 2 * kTrial ? false : hand_over_;
   }
   // Call `call` took `seconds`; the last call of a trial makes the choice.
+  // Calls the step could not time are not recorded (a smaller team, say):
+  // a trial then compares the means of the calls it has, and one whose last
+  // call went unrecorded keeps the last choice, its times not carried on.
   void record(std::uint64_t call, double seconds) {
     const std::uint64_t phase = call % kPeriod;
     if (phase >= 2 * kTrial || phase % kTrial < kSettle) return;
-    (phase < kTrial ? with_ : without_) += seconds;
-    if (phase == 2 * kTrial - 1) {
-      hand_over_ = with_ <= without_;
-      with_ = without_ = 0.0;
-    }
+    if (call / kPeriod != trial_) trial_ = call / kPeriod, with_ = without_ = {};
+    Times& side = phase < kTrial ? with_ : without_;
+    side.seconds += seconds, ++side.calls;
+    if (phase == 2 * kTrial - 1 && with_.calls > 0)
+      hand_over_ = with_.seconds * without_.calls <= without_.seconds * with_.calls;  // the means, without a division
   }
   bool chosen() const { return hand_over_; }
 
  private:
+  struct Times {
+    double seconds = 0.0;  // of the trial's timed calls one way
+    std::uint64_t calls = 0;
+  };
   bool hand_over_ = true;
-  double with_ = 0.0, without_ = 0.0;  // seconds of this trial's timed calls each way
+  std::uint64_t trial_ = 0;  // the period whose calls with_ and without_ hold
+  Times with_, without_;
 };
 
 // The fused step's loop (fused_step.h): its split of the particle blocks;

@@ -33,7 +33,7 @@ static_assert(sizeof(WallContactList) == 288, "WallContactList changed: save and
 // on the results. PairList::serial
 // is not saved either: a loaded list is a new list, with a new serial; nor
 // WallContactList::block_totals, rewritten by every pass before it is read.)
-static_assert(sizeof(System) == 1632,
+static_assert(sizeof(System) == 1656,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 
@@ -297,6 +297,49 @@ void checkHistory(const std::string& what, const std::vector<AlignedVector<doubl
 
 std::size_t rowsOf(const AlignedVector<std::int32_t>& start) { return start.empty() ? 0 : start.size() - 1; }
 
+// Rows of pairs (i, second[q]) as the lists build them: every second above its
+// row's particle, ascending along the row. The fused step relies on it (a
+// row's last slot says whether the row reaches a later thread's particles),
+// and so does the merge that carries histories at a refresh. Offsets and
+// ranges are checked before.
+void checkRowsAscend(const std::string& what, const AlignedVector<std::int32_t>& start,
+                     const AlignedVector<std::int32_t>& second) {
+  for (std::size_t i = 0; i < rowsOf(start); ++i)
+    for (std::int32_t q = start[i]; q < start[i + 1]; ++q) {
+      const std::int32_t below = q == start[i] ? static_cast<std::int32_t>(i) : second[static_cast<std::size_t>(q - 1)];
+      if (second[static_cast<std::size_t>(q)] <= below)
+        inconsistent(what + "[" + std::to_string(q) + "] = " + std::to_string(second[static_cast<std::size_t>(q)]) +
+                     " is not above " + (q == start[i] ? "its row's particle " : "the second before it, ") +
+                     std::to_string(below));
+    }
+}
+
+// The force list's two views of one set of slots: slot q lies in row first[q];
+// particle j's partner slots are exactly the slots whose second is j,
+// ascending. The gather and the handed results (handed_results.h) count on
+// both. Offsets and ranges are checked before.
+void checkPairViews(const PairList& pairs) {
+  for (std::size_t i = 0; i < rowsOf(pairs.row_start); ++i)
+    for (std::int32_t q = pairs.row_start[i]; q < pairs.row_start[i + 1]; ++q)
+      if (pairs.first[static_cast<std::size_t>(q)] != static_cast<std::int32_t>(i))
+        inconsistent("pairs.first[" + std::to_string(q) +
+                     "] = " + std::to_string(pairs.first[static_cast<std::size_t>(q)]) +
+                     " is not the particle of its row, " + std::to_string(i));
+  checkRowsAscend("pairs.second", pairs.row_start, pairs.second);
+  // Each entry names a slot of its own particle, ascending: no slot twice, and
+  // as many entries as slots (the offsets), so every slot once.
+  for (std::size_t j = 0; j < rowsOf(pairs.partner_start); ++j)
+    for (std::int32_t e = pairs.partner_start[j]; e < pairs.partner_start[j + 1]; ++e) {
+      const std::int32_t k = pairs.partner_slot[static_cast<std::size_t>(e)];
+      const auto entry = [&] { return "pairs.partner_slot[" + std::to_string(e) + "] = " + std::to_string(k); };
+      if (pairs.second[static_cast<std::size_t>(k)] != static_cast<std::int32_t>(j))
+        inconsistent(entry() + " is a slot of particle " + std::to_string(pairs.second[static_cast<std::size_t>(k)]) +
+                     ", not of " + std::to_string(j));
+      if (e > pairs.partner_start[j] && k <= pairs.partner_slot[static_cast<std::size_t>(e - 1)])
+        inconsistent(entry() + " does not ascend for particle " + std::to_string(j));
+    }
+}
+
 void checkParams(const SystemParams& p) {
   if (!(p.skin > 0.0) || !(p.force_gap_fraction > 0.0 && p.force_gap_fraction <= 1.0) || !(p.mass_scale >= 1.0) ||
       !(p.local_damping >= 0.0 && p.local_damping < 1.0))
@@ -446,6 +489,7 @@ void loadSystemState(System& s, StateReader& in) {
   const std::size_t candidate_rows = rowsOf(candidates.row_start);
   checkOffsets("candidates.row_start", candidates.row_start, candidate_rows, candidate_count);
   checkRange("candidates.second", candidates.second, 0, static_cast<std::int64_t>(candidate_rows));
+  checkRowsAscend("candidates.second", candidates.row_start, candidates.second);
 
   const std::size_t slots = pairs.first.size();
   const std::size_t pair_rows = rowsOf(pairs.row_start);
@@ -457,6 +501,7 @@ void loadSystemState(System& s, StateReader& in) {
   checkSize("pairs.partner_slot", pairs.partner_slot.size(), slots);
   checkRange("pairs.partner_slot", pairs.partner_slot, 0, static_cast<std::int64_t>(slots));
   checkSize("pairs.result", pairs.result.size(), slots);
+  checkPairViews(pairs);
   checkHistory("pairs.history", pairs.history, h, slots, current);
 
   const std::size_t entries = contacts.wall.size();

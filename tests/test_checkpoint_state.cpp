@@ -649,6 +649,48 @@ TEST(CheckpointState, InconsistentContentIsRefusedBeforeItChangesTheSystem) {
     EXPECT_EQ(s.particles().size(), static_cast<std::size_t>(kPerSide * kPerSide * kPerSide));
     EXPECT_EQ(s.stepCount(), 0u);
   }
+  // Indices in range but out of the lists' order, which the fused step and
+  // the gather rely on: a row's first member, a second not above its row's
+  // particle, a partner entry naming a slot of another particle or repeating one.
+  {
+    const std::string saved = saveToString(buildSmallBox());
+    const auto at = [&saved](const std::string& block, std::size_t k) {
+      std::int32_t v = 0;
+      std::memcpy(&v, saved.data() + elementsOf(saved, block) + k * sizeof v, sizeof v);
+      return v;
+    };
+    const std::int32_t first0 = at("pairs.first", 0);
+    const std::int32_t slot0 = at("pairs.partner_slot", 0), slot1 = at("pairs.partner_slot", 1);
+    const std::int32_t owner0 = at("pairs.second", static_cast<std::size_t>(slot0));
+    const std::int32_t owner1 = at("pairs.second", static_cast<std::size_t>(slot1));
+    struct Edit {
+      std::string block;
+      std::size_t index;
+      std::int32_t value;
+      std::string message;
+    };
+    const std::vector<Edit> edits = {
+        {"pairs.first", 0, first0 + 1,
+         "pairs.first[0] = " + std::to_string(first0 + 1) + " is not the particle of its row, " +
+             std::to_string(first0)},
+        {"pairs.second", 0, first0,
+         "pairs.second[0] = " + std::to_string(first0) + " is not above its row's particle " + std::to_string(first0)},
+        {"pairs.partner_slot", 1, slot0,
+         owner0 == owner1 ? "pairs.partner_slot[1] = " + std::to_string(slot0) + " does not ascend for particle " +
+                                std::to_string(owner1)
+                          : "pairs.partner_slot[1] = " + std::to_string(slot0) + " is a slot of particle " +
+                                std::to_string(owner0) + ", not of " + std::to_string(owner1)},
+        {"candidates.second", 0, 0, "candidates.second[0] = 0 is not above its row's particle"},
+    };
+    for (const Edit& e : edits) {
+      std::string bytes = saved;
+      std::memcpy(bytes.data() + elementsOf(bytes, e.block) + e.index * sizeof e.value, &e.value, sizeof e.value);
+      resealChecksum(bytes);
+      System s = buildBox(sandLaw());
+      EXPECT_STATE_ERROR(loadFromString(s, bytes), "checkpoint engine state is inconsistent: " + e.message);
+      EXPECT_EQ(s.stepCount(), 0u);
+    }
+  }
   // A displacement bound that would switch off the staleness test.
   for (const std::string block : {"neighbours.travel_before_refresh", "neighbours.max_displacement2"}) {
     std::string bytes = saveToString(buildSmallBox());

@@ -191,6 +191,23 @@ TEST(HandOverChoice, KeepsTheWayItsLastTrialFoundFaster) {
     settled.record(call, settled.handsOver(call) ? (settling ? 2e-3 : 1.9e-4) : 2.0e-4);
   }
   EXPECT_TRUE(settled.chosen());
+  // A trial whose deciding call went untimed decides nothing, and its times
+  // do not weigh in the next trial: there reading the slots where they lie is
+  // faster, though the first trial's sums alone would have said otherwise.
+  C unfinished;
+  for (std::uint64_t call = 0; call + 1 < 2 * C::kTrial; ++call)
+    unfinished.record(call, unfinished.handsOver(call) ? 1.0e-4 : 1.0e-3);
+  EXPECT_TRUE(unfinished.chosen());  // no choice made: still the first
+  runPeriod(unfinished, 1, 2.0e-4, 1.0e-4);
+  EXPECT_FALSE(unfinished.chosen());
+  // Unequal counts compare by their means: one way lost its first half.
+  C uneven;
+  for (std::uint64_t call = 0; call < 2 * C::kTrial; ++call) {
+    const bool with = uneven.handsOver(call);
+    if (with && call < C::kTrial / 2) continue;
+    uneven.record(call, with ? 2.2e-4 : 2.1e-4);
+  }
+  EXPECT_FALSE(uneven.chosen());  // 2.2e-4 a call against 2.1e-4, though its fewer calls sum to less
 }
 
 // The step's split of blocks between threads follows the threads' speed.
