@@ -148,6 +148,10 @@ class System {
   std::size_t memoryBytes() const;
   std::vector<MemoryPart> memoryBreakdown() const;
 
+  // For the passes run on their own (tests, benchmarks): what they may change
+  // is the histories and results. Pairs added, removed or reordered would
+  // keep the list's serial, under which the fused step keeps what it found of
+  // the list's structure (fused_loop.h): such a list needs a new serial.
   PairList& mutablePairs() { return pairs_; }
   WallContactList& mutableWallContacts() { return wall_contacts_; }
 
