@@ -16,13 +16,12 @@ bool carriesForce(const WallContactList& wc, std::size_t e) { return wc.stiffnes
 
 Eigen::Vector3d pairForceOnFirst(const PairList& pairs, std::size_t k) { return pairs.forceOnFirst(k); }
 
-// Fraction of a sphere's volume inside the region, by a midpoint rule on a
-// 24^3 lattice over its bounding cube (exact for spheres wholly in or out).
-double insideFraction(const Region& region, const Eigen::Vector3d& c, double r) {
-  const double sd = region.signedDistance(c);
-  if (sd <= -r) return 1.0;
-  if (sd >= r) return 0.0;
-  constexpr int m = 24;
+}  // namespace
+
+namespace detail {
+
+double latticeInsideFraction(const Region& region, const Eigen::Vector3d& c, double r) {
+  constexpr int m = kInsideLattice;
   const double h = 2.0 * r / m;
   int in_sphere = 0, in_both = 0;
   for (int a = 0; a < m; ++a)
@@ -36,7 +35,37 @@ double insideFraction(const Region& region, const Eigen::Vector3d& c, double r) 
   return static_cast<double>(in_both) / in_sphere;
 }
 
+namespace {
+// The lattice's points lie at odd multiples of r / m from the centre along
+// each axis; the farthest of those inside the sphere, squared, in units of
+// (r / m)^2 (571 for m = 24: 21^2 + 11^2 + 3^2).
+constexpr int latticeReach2() {
+  int best = 0;
+  for (int a = 1; a < kInsideLattice; a += 2)
+    for (int b = 1; b < kInsideLattice; b += 2)
+      for (int e = 1; e < kInsideLattice; e += 2) {
+        const int s = a * a + b * b + e * e;
+        if (s <= kInsideLattice * kInsideLattice && s > best) best = s;
+      }
+  return best;
+}
 }  // namespace
+
+double insideFraction(const Region& region, const Eigen::Vector3d& c, double r) {
+  const double sd = region.signedDistance(c);
+  // A centre farther from the boundary than the lattice reaches has every
+  // lattice point on its own side: the lattice's answer, without the lattice.
+  // Spheres pressed against a wall lie just there (inside by a little less
+  // than r), and took most of a triaxial test's time when they went through it.
+  // The margin covers the rounding of the lattice points' coordinates.
+  constexpr double kReach2 = static_cast<double>(latticeReach2()) / (kInsideLattice * kInsideLattice);
+  if (sd * sd > kReach2 * (1.0 + 1e-9) * r * r) return sd < 0.0 ? 1.0 : 0.0;
+  return latticeInsideFraction(region, c, r);
+}
+
+}  // namespace detail
+
+namespace {}  // namespace
 
 void requireCurrentLists(const System& system) {
   if (!system.neighboursCurrent())
@@ -99,7 +128,8 @@ double porosity(const System& system, const Region& region) {
       [&](std::size_t begin, std::size_t end) {
         double v = 0.0;
         for (std::size_t i = begin; i < end; ++i)
-          v += insideFraction(region, p.position(i), r[i]) * (4.0 / 3.0) * 3.14159265358979323846 * r[i] * r[i] * r[i];
+          v += detail::insideFraction(region, p.position(i), r[i]) * (4.0 / 3.0) * 3.14159265358979323846 * r[i] *
+               r[i] * r[i];
         return v;
       },
       [](double a, double b) { return a + b; });

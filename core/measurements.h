@@ -18,6 +18,17 @@ Eigen::Matrix3d averageStress(const System& system, const Region& region);
 // region boundary count by the part inside, found by quadrature.
 double porosity(const System& system, const Region& region);
 
+namespace detail {
+// The fraction of a sphere's volume inside the region, as porosity counts it:
+// by a midpoint rule on a kInsideLattice^3 lattice over the sphere's bounding
+// cube (exact for spheres wholly in or out). latticeInsideFraction always
+// runs the lattice; insideFraction skips it where every lattice point lies on
+// one side of the boundary (the same value). Declared here for the tests.
+inline constexpr int kInsideLattice = 24;
+double latticeInsideFraction(const Region& region, const Eigen::Vector3d& centre, double radius);
+double insideFraction(const Region& region, const Eigen::Vector3d& centre, double radius);
+}  // namespace detail
+
 struct Coordination {
   double mean = 0.0;              // 2 C / N, pair contacts only
   double mechanical = 0.0;        // Thornton (2000): (2C + Cw - N1) / (N - N0 - N1), rattlers excluded

@@ -1,7 +1,10 @@
 // Stress, porosity, coordination and equilibrium measures on states with known answers.
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include "measurements.h"
+#include "random.h"
 #include "test_support.h"
 
 using namespace dem;
@@ -79,6 +82,40 @@ TEST(Measurements, PorosityCountsTheInsideOfCutSpheres) {
   EXPECT_NEAR(solid, 1.75 * v, 0.01 * v);
   const Region cyl = Region::cylinder(5e-4, 5e-4, 4e-4, 0.0, 1e-3);
   EXPECT_NEAR((1.0 - porosity(s, cyl)) * cyl.volume(), 1.5 * v, 0.01 * v);
+}
+
+// porosity skips the quadrature lattice for a sphere whose centre lies
+// farther from the boundary than any lattice point (spheres pressed against
+// the walls): it must give the lattice's value there, bit for bit, on both
+// sides of the boundary, near faces, edges and the cylinder's curved wall.
+TEST(Measurements, InsideFractionIsTheLatticesEvenWhereItSkipsIt) {
+  const double r = 1e-4;  // m
+  const Region box = Region::box(Eigen::Vector3d::Zero(), Eigen::Vector3d(1e-3, 1e-3, 1e-3));
+  const Region cyl = Region::cylinder(5e-4, 5e-4, 4e-4, 0.0, 1e-3);
+  Random rng(7);
+  int cut = 0, near_but_whole = 0;
+  for (int k = 0; k < 3000; ++k) {
+    const bool in_box = k % 2 == 0;
+    const Region& region = in_box ? box : cyl;
+    // A centre at a distance from a face (or the curved wall) between 0.9 r
+    // and 1.02 r, either side, and sometimes near an edge too.
+    const double d = rng.uniform(0.9, 1.02) * r * (rng.uniform(0.0, 1.0) < 0.5 ? -1.0 : 1.0);
+    const double along = rng.uniform(0.0, 1.0) < 0.2 ? rng.uniform(-1.0, 1.0) * r : 5e-4;
+    Eigen::Vector3d c;
+    if (in_box) {
+      c = Eigen::Vector3d(along, 5e-4, 5e-4) + Eigen::Vector3d(-d, 0.0, 0.0);  // the x = 0 face
+    } else {
+      const double angle = rng.uniform(0.0, 6.283185307179586);
+      const double rho = 4e-4 - d;  // inside for d > 0
+      c = Eigen::Vector3d(5e-4 + rho * std::cos(angle), 5e-4 + rho * std::sin(angle), along);
+    }
+    const double lattice = detail::latticeInsideFraction(region, c, r);
+    EXPECT_EQ(detail::insideFraction(region, c, r), lattice) << "centre " << c.transpose() << " r " << r;
+    cut += lattice > 0.0 && lattice < 1.0;
+    near_but_whole += (lattice == 0.0 || lattice == 1.0) && std::abs(region.signedDistance(c)) < r;
+  }
+  EXPECT_GT(cut, 300) << "some spheres should be cut by the lattice's count";
+  EXPECT_GT(near_but_whole, 150) << "some spheres within r of the boundary should still count whole";
 }
 
 // A raise of the mass scale keeps each particle's momentum and angular
