@@ -1,11 +1,12 @@
-// A full step in each of the study's apparatus, at its size: the triaxial cell
-// (two platens and a lateral cylinder, 9.375 x 18.75 mm) and the NGI device (two
-// caps and 14 rings, 15 x 3.75 mm). The specimen is cut from the tiled 30k
-// packing, so its structure is that of a real packing; the top platen descends
-// as in the race deck, and the rings shear (top ring fastest), so the cost of
-// the curved walls and of the ring stack's one contact per sphere is timed.
-#include <algorithm>
-#include <cmath>
+// A full step in each of the study's apparatus, on a specimen its case
+// prepared: the triaxial cell (two platens and a lateral cylinder, 9.375 mm
+// across, consolidated to 300 kPa) and the NGI device (two caps and 14 rings,
+// 15 x 3.75 mm, consolidated to 100 kPa), read from bench/packings/specimen_*.txt
+// (scripts/export-specimen). Their spheres press on the walls as in a real
+// run, so the cost of the walls (a quarter to a third of the spheres near
+// one, several rings for each sphere beside the stack) is timed as a case
+// pays it. The top platen descends as in the race deck, and the rings shear
+// (top ring fastest).
 #include <map>
 #include <memory>
 #include <mutex>
@@ -15,65 +16,45 @@
 #include "bench_case.h"
 #include "bench_registry.h"
 #include "bench_support.h"
-#include "tiled_packing.h"
+#include "packing_file.h"
 
 namespace dem::bench {
 namespace {
 
 enum class Apparatus { Triaxial, Ngi };
 
-struct ApparatusSize {
-  double radius, height;  // m
-};
-
-ApparatusSize sizeOf(Apparatus a) {
-  return a == Apparatus::Triaxial ? ApparatusSize{9.375e-3 / 2, 18.75e-3} : ApparatusSize{15e-3 / 2, 3.75e-3};
-}
-
-// The spheres of a tiled packing lying wholly inside the apparatus, moved so
-// that it stands on z = 0 with its axis at x = y = 0 (as apparatus.h builds it).
-Packing specimenPacking(Apparatus a) {
-  const ApparatusSize size = sizeOf(a);
-  const Packing& source = benchPacking(30000);
-  const double source_side = source.box.hi.x() - source.box.lo.x();
-  // A cube 1 mm larger than the apparatus's larger extent (its height for the
-  // triaxial cell, its diameter for the NGI device).
-  const double cube = std::max(2.0 * size.radius, size.height) + 1e-3;
-  const double scale = cube / source_side;
-  const Packing tiled = tiledPacking(source, static_cast<std::size_t>(30000.0 * scale * scale * scale * 1.05));
-  const Eigen::Vector3d shift(-(tiled.box.lo.x() + tiled.box.hi.x()) / 2, -(tiled.box.lo.y() + tiled.box.hi.y()) / 2,
-                              -tiled.box.lo.z());
-  Packing specimen;
-  specimen.box.lo = Eigen::Vector3d(-size.radius, -size.radius, 0.0);
-  specimen.box.hi = Eigen::Vector3d(size.radius, size.radius, size.height);
-  for (Sphere s : tiled.spheres) {
-    s.centre += shift;
-    const double rho = std::hypot(s.centre.x(), s.centre.y());
-    if (rho + s.radius <= size.radius && s.centre.z() >= s.radius && s.centre.z() + s.radius <= size.height)
-      specimen.spheres.push_back(s);
-  }
-  return specimen;
-}
-
+// bench/packings/specimen_<name>.txt, read once per process, moved so that
+// its bottom wall lies at z = 0 (as apparatus.h builds it).
 const Packing& cachedSpecimen(Apparatus a) {
   static std::mutex mutex;
   static std::map<Apparatus, std::unique_ptr<Packing>> cache;
   const std::lock_guard<std::mutex> lock(mutex);
   auto& slot = cache[a];
-  if (!slot) slot = std::make_unique<Packing>(specimenPacking(a));
+  if (!slot) {
+    const std::string name = a == Apparatus::Triaxial ? "triaxial" : "ngi";
+    Packing specimen = readPackingFile(packingsFolder() + "/specimen_" + name + ".txt");
+    const Eigen::Vector3d shift(0.0, 0.0, -specimen.box.lo.z());
+    for (Sphere& s : specimen.spheres) s.centre += shift;
+    specimen.box.lo += shift, specimen.box.hi += shift;
+    slot = std::make_unique<Packing>(std::move(specimen));
+  }
   return *slot;
 }
 
 System apparatusSystem(Apparatus a) {
   const BenchCaseParams params;
-  const ApparatusSize size = sizeOf(a);
-  System system = makeBenchParticles(cachedSpecimen(a), params);
+  const Packing& specimen = cachedSpecimen(a);
+  const double radius = specimen.box.hi.x(), height = specimen.box.hi.z();  // m, the walls' places
+  System system = makeBenchParticles(specimen, params);
   const WallMaterial rough{params.stiffness, params.friction}, smooth{params.stiffness, 0.0};
   if (a == Apparatus::Triaxial) {
-    const TriaxialCell cell = TriaxialCell::build(system, size.radius, size.height, rough, smooth);
+    const TriaxialCell cell = TriaxialCell::build(system, radius, height, rough, smooth);
     system.walls()[cell.top].velocity = Eigen::Vector3d(0.0, 0.0, -params.top_wall_speed);
   } else {
-    const NgiStack stack = NgiStack::build(system, size.radius, size.height, 14, rough, smooth);
+    // The rings keep the heights the device gives them (3.75 mm / 14); the
+    // top cap rests where consolidation left it.
+    const NgiStack stack = NgiStack::build(system, radius, 3.75e-3, 14, rough, smooth);
+    system.walls()[stack.top].origin.z() = height;
     const double top_speed = params.top_wall_speed;  // m/s, horizontal, of the top ring and cap
     for (std::size_t k = 0; k < stack.rings.size(); ++k)
       system.walls()[stack.rings[k]].velocity =

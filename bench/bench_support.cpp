@@ -16,10 +16,12 @@
 
 namespace dem::bench {
 
-std::string packingPath(std::int64_t n) {
+std::string packingsFolder() {
   const char* dir = std::getenv("DEM_PACKINGS");
-  return std::string(dir ? dir : DEM_BENCH_PACKINGS) + "/packing_" + std::to_string(n) + ".txt";
+  return dir ? dir : DEM_BENCH_PACKINGS;
 }
+
+std::string packingPath(std::int64_t n) { return packingsFolder() + "/packing_" + std::to_string(n) + ".txt"; }
 
 const Packing& benchPacking(std::int64_t n) {
   static std::mutex mutex;

@@ -13,7 +13,9 @@
 
 namespace dem::bench {
 
-// bench/packings/packing_<n>.txt (the folder can be moved with $DEM_PACKINGS).
+// bench/packings (the folder can be moved with $DEM_PACKINGS).
+std::string packingsFolder();
+// bench/packings/packing_<n>.txt.
 std::string packingPath(std::int64_t n);
 // Each packing is read once per process.
 const Packing& benchPacking(std::int64_t n);
