@@ -2,15 +2,18 @@
 // prepared: the triaxial cell (two platens and a lateral cylinder, 9.375 mm
 // across, consolidated to 300 kPa) and the NGI device (two caps and 14 rings,
 // 15 x 3.75 mm, consolidated to 100 kPa), read from bench/packings/specimen_*.txt
-// (scripts/export-specimen). Their spheres press on the walls as in a real
-// run, so the cost of the walls (a quarter to a third of the spheres near
-// one, several rings for each sphere beside the stack) is timed as a case
+// (scripts/export-specimen). The walls stand where the case had them (the
+// bottom at z = 0, the NGI rings at 7.5 mm) or where its spheres end (the top,
+// and the triaxial cell's servo-controlled lateral wall, without their
+// overlaps), so the cost of the walls (a quarter to a third of the spheres
+// near one, several rings for each sphere beside the stack) is timed as a case
 // pays it. The top platen descends as in the race deck, and the rings shear
 // (top ring fastest).
 #include <map>
 #include <memory>
 #include <mutex>
 #include <string>
+#include <utility>
 
 #include "apparatus.h"
 #include "bench_case.h"
@@ -23,21 +26,15 @@ namespace {
 
 enum class Apparatus { Triaxial, Ngi };
 
-// bench/packings/specimen_<name>.txt, read once per process, moved so that
-// its bottom wall lies at z = 0 (as apparatus.h builds it).
+// bench/packings/specimen_<name>.txt, read once per process. Its case stood
+// the apparatus on z = 0 with its axis at x = y = 0, as apparatus.h builds it.
 const Packing& cachedSpecimen(Apparatus a) {
   static std::mutex mutex;
   static std::map<Apparatus, std::unique_ptr<Packing>> cache;
   const std::lock_guard<std::mutex> lock(mutex);
   auto& slot = cache[a];
-  if (!slot) {
-    const std::string name = a == Apparatus::Triaxial ? "triaxial" : "ngi";
-    Packing specimen = readPackingFile(packingsFolder() + "/specimen_" + name + ".txt");
-    const Eigen::Vector3d shift(0.0, 0.0, -specimen.box.lo.z());
-    for (Sphere& s : specimen.spheres) s.centre += shift;
-    specimen.box.lo += shift, specimen.box.hi += shift;
-    slot = std::make_unique<Packing>(std::move(specimen));
-  }
+  const std::string name = a == Apparatus::Triaxial ? "triaxial" : "ngi";
+  if (!slot) slot = std::make_unique<Packing>(readPackingFile(packingsFolder() + "/specimen_" + name + ".txt"));
   return *slot;
 }
 

@@ -37,9 +37,10 @@ double latticeInsideFraction(const Region& region, const Eigen::Vector3d& c, dou
 
 namespace {
 // The lattice's points lie at odd multiples of r / m from the centre along
-// each axis; the farthest of those inside the sphere, squared, in units of
-// (r / m)^2 (571 for m = 24: 21^2 + 11^2 + 3^2).
-constexpr int latticeReach2() {
+// each axis (m even); the farthest of those inside the sphere, squared, in
+// units of (r / m)^2.
+static_assert(kInsideLattice % 2 == 0, "the lattice's points lie at odd multiples of r / m only for an even m");
+constexpr int latticeReachSquared() {
   int best = 0;
   for (int a = 1; a < kInsideLattice; a += 2)
     for (int b = 1; b < kInsideLattice; b += 2)
@@ -49,23 +50,25 @@ constexpr int latticeReach2() {
       }
   return best;
 }
+static_assert(kInsideLattice != 24 || latticeReachSquared() == 21 * 21 + 11 * 11 + 3 * 3);
 }  // namespace
 
 double insideFraction(const Region& region, const Eigen::Vector3d& c, double r) {
   const double sd = region.signedDistance(c);
-  // A centre farther from the boundary than the lattice reaches has every
-  // lattice point on its own side: the lattice's answer, without the lattice.
-  // Spheres pressed against a wall lie just there (inside by a little less
-  // than r), and took most of a triaxial test's time when they went through it.
-  // The margin covers the rounding of the lattice points' coordinates.
-  constexpr double kReach2 = static_cast<double>(latticeReach2()) / (kInsideLattice * kInsideLattice);
-  if (sd * sd > kReach2 * (1.0 + 1e-9) * r * r) return sd < 0.0 ? 1.0 : 0.0;
+  // A centre farther from the boundary than the lattice reaches (0.9957 r)
+  // has every lattice point on its own side: the lattice's answer, without
+  // the lattice. Spheres pressed against a wall lie just there (inside by r
+  // less an overlap far below 0.4 % of r), and took most of a triaxial test's
+  // time when they went through it. The margin, about 5e-10 r, covers the
+  // rounding of the lattice points' coordinates while those stay below about
+  // 1e6 r (a lab specimen's are within a few hundred radii of the origin).
+  constexpr double kReachSquared =
+      static_cast<double>(latticeReachSquared()) / (kInsideLattice * kInsideLattice);  // in r^2
+  if (sd * sd > kReachSquared * (1.0 + 1e-9) * r * r) return sd < 0.0 ? 1.0 : 0.0;
   return latticeInsideFraction(region, c, r);
 }
 
 }  // namespace detail
-
-namespace {}  // namespace
 
 void requireCurrentLists(const System& system) {
   if (!system.neighboursCurrent())

@@ -87,7 +87,8 @@ TEST(Measurements, PorosityCountsTheInsideOfCutSpheres) {
 // porosity skips the quadrature lattice for a sphere whose centre lies
 // farther from the boundary than any lattice point (spheres pressed against
 // the walls): it must give the lattice's value there, bit for bit, on both
-// sides of the boundary, near faces, edges and the cylinder's curved wall.
+// sides of the boundary, near faces, edges, corners and the cylinder's
+// curved wall and rim.
 TEST(Measurements, InsideFractionIsTheLatticesEvenWhereItSkipsIt) {
   const double r = 1e-4;  // m
   const Region box = Region::box(Eigen::Vector3d::Zero(), Eigen::Vector3d(1e-3, 1e-3, 1e-3));
@@ -97,17 +98,20 @@ TEST(Measurements, InsideFractionIsTheLatticesEvenWhereItSkipsIt) {
   for (int k = 0; k < 3000; ++k) {
     const bool in_box = k % 2 == 0;
     const Region& region = in_box ? box : cyl;
-    // A centre at a distance from a face (or the curved wall) between 0.9 r
-    // and 1.02 r, either side, and sometimes near an edge too.
-    const double d = rng.uniform(0.9, 1.02) * r * (rng.uniform(0.0, 1.0) < 0.5 ? -1.0 : 1.0);
-    const double along = rng.uniform(0.0, 1.0) < 0.2 ? rng.uniform(-1.0, 1.0) * r : 5e-4;
+    // A centre between 0.9 r and 1.02 r from a face (or the curved wall),
+    // on either side, now and then near an edge or a corner too.
+    const double depth = rng.uniform(0.9, 1.02) * r;
+    const double inside = rng.uniform() < 0.5 ? 1.0 : -1.0;
+    const double d = inside * depth;
+    const double y = rng.uniform() < 0.3 ? rng.uniform(-1.0, 1.0) * r : 5e-4;
+    const double z = rng.uniform() < 0.3 ? rng.uniform(-1.0, 1.0) * r : 5e-4;
     Eigen::Vector3d c;
     if (in_box) {
-      c = Eigen::Vector3d(along, 5e-4, 5e-4) + Eigen::Vector3d(-d, 0.0, 0.0);  // the x = 0 face
+      c = Eigen::Vector3d(d, y, z);  // by the x = 0 face
     } else {
       const double angle = rng.uniform(0.0, 6.283185307179586);
-      const double rho = 4e-4 - d;  // inside for d > 0
-      c = Eigen::Vector3d(5e-4 + rho * std::cos(angle), 5e-4 + rho * std::sin(angle), along);
+      const double rho = 4e-4 - d;
+      c = Eigen::Vector3d(5e-4 + rho * std::cos(angle), 5e-4 + rho * std::sin(angle), z);
     }
     const double lattice = detail::latticeInsideFraction(region, c, r);
     EXPECT_EQ(detail::insideFraction(region, c, r), lattice) << "centre " << c.transpose() << " r " << r;
@@ -116,6 +120,15 @@ TEST(Measurements, InsideFractionIsTheLatticesEvenWhereItSkipsIt) {
   }
   EXPECT_GT(cut, 300) << "some spheres should be cut by the lattice's count";
   EXPECT_GT(near_but_whole, 150) << "some spheres within r of the boundary should still count whole";
+  // Where the bound is tight: outside a corner of the box, along the lattice
+  // point farthest from the centre, (21, 11, 3) r / 24. Just nearer, that one
+  // point lies inside the box; just farther, none does.
+  const Eigen::Vector3d farthest = Eigen::Vector3d(21.0, 11.0, 3.0) * (r / 24.0);
+  const double nearer = detail::latticeInsideFraction(box, -(1.0 - 1e-6) * farthest, r);
+  EXPECT_GT(nearer, 0.0);
+  EXPECT_EQ(detail::insideFraction(box, -(1.0 - 1e-6) * farthest, r), nearer);
+  EXPECT_EQ(detail::latticeInsideFraction(box, -(1.0 + 1e-6) * farthest, r), 0.0);
+  EXPECT_EQ(detail::insideFraction(box, -(1.0 + 1e-6) * farthest, r), 0.0);
 }
 
 // A raise of the mass scale keeps each particle's momentum and angular
