@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "hdf5_handles.h"
+#include "packing_file.h"
 #include "results_file.h"
 
 using namespace dem;
@@ -445,4 +446,69 @@ TEST_F(ResultsFile, PythonReaderRefusesAnIncompleteFile) {
   EXPECT_NE(run(kPython + " " + kScripts + "/read_result.py " + quoted(path), output), 0);
   EXPECT_NE(output.find("incomplete"), std::string::npos) << output;
   EXPECT_EQ(output.find("Traceback"), std::string::npos) << output;
+}
+
+// scripts/export-specimen turns a preparation's snapshot into a packing the
+// benchmarks read: the same spheres, and a box of the lateral wall's radius
+// (given, or the outermost sphere's reach) from the lowest sphere bottom to
+// the highest top.
+ParticleSnapshot specimenSnapshot() {
+  ParticleSnapshot s = makeSnapshot(4, 0, 100, 0.25, "consolidation");
+  s.position = {0.0, 0.0, 2e-4, 6e-4, 0.0, 4e-4, -2e-4, 3e-4, 9e-4, 1e-4, -5e-4, 1.2e-3};
+  s.radius = {1.5e-4, 2e-4, 1e-4, 1.25e-4};
+  return s;
+}
+
+TEST_F(ResultsFile, ExportSpecimenWritesThePackingTheBenchmarksRead) {
+  if (!pythonHas("h5py, numpy")) GTEST_SKIP() << kPython << " has no h5py or numpy";
+  const ParticleSnapshot s = specimenSnapshot();
+  const fs::path snapshot = dir_ / "snap_00001.h5", given = dir_ / "given.txt", reach = dir_ / "reach.txt";
+  writeSnapshotFile(snapshot, s);
+  std::string output;
+  ASSERT_EQ(run(kPython + " " + kScripts + "/export-specimen " + quoted(snapshot) + " " + quoted(given) +
+                    " --radius 1e-3 --note 'a test specimen'",
+                output),
+            0)
+      << output;
+  ASSERT_EQ(run(kPython + " " + kScripts + "/export-specimen " + quoted(snapshot) + " " + quoted(reach), output), 0)
+      << output;
+  const Packing with_radius = readPackingFile(given.string()), by_reach = readPackingFile(reach.string());
+  ASSERT_EQ(with_radius.spheres.size(), 4u);
+  for (std::size_t k = 0; k < 4; ++k) {
+    for (int c = 0; c < 3; ++c)
+      EXPECT_NEAR(with_radius.spheres[k].centre[c], s.position[3 * k + static_cast<std::size_t>(c)], 1e-15) << k;
+    EXPECT_NEAR(with_radius.spheres[k].radius, s.radius[k], 1e-15) << k;
+  }
+  // Lowest bottom: sphere 0 (2e-4 - 1.5e-4); highest top: sphere 3 (1.2e-3 + 1.25e-4); outermost
+  // reach: sphere 1 (6e-4 + 2e-4).
+  EXPECT_NEAR(with_radius.box.lo.x(), -1e-3, 1e-15);
+  EXPECT_NEAR(with_radius.box.hi.y(), 1e-3, 1e-15);
+  EXPECT_NEAR(with_radius.box.lo.z(), 5e-5, 1e-15);
+  EXPECT_NEAR(with_radius.box.hi.z(), 1.325e-3, 1e-15);
+  EXPECT_NEAR(by_reach.box.hi.x(), 8e-4, 1e-15);
+  EXPECT_NEAR(by_reach.box.lo.y(), -8e-4, 1e-15);
+}
+
+TEST_F(ResultsFile, ExportSpecimenRefusesBadInputAndWritesNothing) {
+  if (!pythonHas("h5py, numpy")) GTEST_SKIP() << kPython << " has no h5py or numpy";
+  const fs::path folder = dir_ / "export";
+  fs::create_directory(folder);
+  const fs::path snapshot = dir_ / "snap_00001.h5", out = folder / "out.txt";
+  writeSnapshotFile(snapshot, specimenSnapshot());
+  const auto refused = [&](const std::string& arguments, const std::string& why) {
+    std::string output;
+    EXPECT_NE(run(kPython + " " + kScripts + "/export-specimen " + arguments, output), 0) << arguments;
+    EXPECT_NE(output.find(why), std::string::npos) << output;
+    EXPECT_EQ(output.find("Traceback"), std::string::npos) << output;
+    EXPECT_TRUE(fs::is_empty(folder)) << arguments << ": something was written";
+  };
+  refused(quoted(snapshot) + " " + quoted(out) + " --radius 5e-4", "reach beyond --radius");
+  refused(quoted(snapshot) + " " + quoted(out) + " --radius -1", "--radius must be a positive length");
+  refused(quoted(dir_ / "missing.h5") + " " + quoted(out), "cannot read");
+  refused(quoted(snapshot) + " " + quoted(folder / "no" / "out.txt"), "cannot write");
+  {
+    const h5::File file = h5::openFile(snapshot.string(), H5F_ACC_RDWR);
+    ASSERT_GE(H5Adelete(file.id(), "complete"), 0);
+  }
+  refused(quoted(snapshot) + " " + quoted(out), "incomplete");
 }
