@@ -33,8 +33,10 @@ const Packing& cachedSpecimen(Apparatus a) {
   static std::map<Apparatus, std::unique_ptr<Packing>> cache;
   const std::lock_guard<std::mutex> lock(mutex);
   auto& slot = cache[a];
-  const std::string name = a == Apparatus::Triaxial ? "triaxial" : "ngi";
-  if (!slot) slot = std::make_unique<Packing>(readPackingFile(packingsFolder() + "/specimen_" + name + ".txt"));
+  if (!slot) {
+    const std::string name = a == Apparatus::Triaxial ? "triaxial" : "ngi";
+    slot = std::make_unique<Packing>(readPackingFile(packingsFolder() + "/specimen_" + name + ".txt"));
+  }
   return *slot;
 }
 
