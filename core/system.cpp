@@ -64,6 +64,7 @@ void System::setLaw(ContactLaw law) {
   if (!same_history) {
     candidates_ = CandidateList{};
     pairs_ = PairList{};
+    wall_candidates_ = WallCandidateList{};
     wall_contacts_ = WallContactList{};
   }
   rebuild_requested_ = true;
@@ -109,10 +110,15 @@ bool System::neighboursStale() const {
   return false;
 }
 
+// The force list and the wall contact list hold while no particle and no wall
+// can have moved half the gap since the refresh.
 bool System::forceListStale() const {
   // Less the offsets' rounding, so that no particle ever moves more than half the gap unseen.
   const double half_gap = std::max(0.0, 0.5 * forceGap() - BuildPositions::kOffsetRounding * params_.skin);
-  return max_displacement2_ > half_gap * half_gap;
+  if (max_displacement2_ > half_gap * half_gap) return true;
+  for (const Wall& w : walls_)
+    if (w.travel_since_refresh > half_gap) return true;
+  return false;
 }
 
 void System::updateNeighbours() {
@@ -145,13 +151,14 @@ void System::rebuild() {
   PairList fresh_pairs;
   buildPairList(particles_, candidates_, forceGap(), h, new_to_old, pairs_, fresh_pairs);
   pairs_ = std::move(fresh_pairs);
+  buildWallCandidateList(particles_, walls_, params_.skin, wall_candidates_);
   WallContactList fresh_walls;
-  buildWallContactList(particles_, walls_, params_.skin, h, new_to_old, wall_contacts_, fresh_walls);
+  buildWallContactList(particles_, walls_, wall_candidates_, forceGap(), h, new_to_old, wall_contacts_, fresh_walls);
   wall_contacts_ = std::move(fresh_walls);
 
   built_at_.reset(particles_);
   AlignedVector<std::int32_t>().swap(index_at_build_);  // every particle where it was built
-  for (Wall& w : walls_) w.travel_since_build = 0.0;
+  for (Wall& w : walls_) w.travel_since_build = w.travel_since_refresh = 0.0;
   max_displacement2_ = 0.0;
   travel_before_refresh_ = 0.0;
   rebuild_requested_ = false;
@@ -184,6 +191,11 @@ void System::refreshForceList() {
   PairList fresh_pairs;
   buildPairList(particles_, candidates_, forceGap(), historySize(law_), {}, pairs_, fresh_pairs);
   pairs_ = std::move(fresh_pairs);
+  WallContactList fresh_walls;
+  buildWallContactList(particles_, walls_, wall_candidates_, forceGap(), historySize(law_), {}, wall_contacts_,
+                       fresh_walls);
+  wall_contacts_ = std::move(fresh_walls);
+  for (Wall& w : walls_) w.travel_since_refresh = 0.0;
   max_displacement2_ = 0.0;
   ++refreshes_;
 }
@@ -320,6 +332,7 @@ std::vector<MemoryPart> System::memoryBreakdown() const {
                    bytesOf(wall_contacts_.stiffness) + bytesOf(wall_contacts_.normal_force) +
                    bytesOf(wall_contacts_.block_totals);
   for (const auto& h : wall_contacts_.history) wall_contacts += bytesOf(h);
+  wall_contacts += bytesOf(wall_candidates_.particle) + bytesOf(wall_candidates_.wall);
   std::size_t handed_results = 0;
   for (const HandedResults& h : fused_loop_.handed) handed_results += bytesOf(h.slot) + bytesOf(h.result);
   for (int c = 0; c < 3; ++c) {

@@ -132,9 +132,11 @@ class System {
   // addition or deletion since the last build). Measurements require it.
   bool neighboursCurrent() const { return !rebuild_requested_; }
   // The force list: every pair touching at the last updateNeighbours (which
-  // each step calls first) is in it (see pair_list.h).
+  // each step calls first) is in it (see pair_list.h); the wall contact list
+  // the same for sphere-wall contacts (wall_contact_list.h).
   const PairList& pairs() const { return pairs_; }
   const CandidateList& candidates() const { return candidates_; }
+  const WallCandidateList& wallCandidates() const { return wall_candidates_; }
   const WallContactList& wallContacts() const { return wall_contacts_; }
   // Brings the neighbour lists up to date now (a step does this by itself).
   void updateNeighbours();
@@ -177,6 +179,7 @@ class System {
   std::vector<Wall> walls_;
   CandidateList candidates_;
   PairList pairs_;
+  WallCandidateList wall_candidates_;
   WallContactList wall_contacts_;
   // Index at the last build of each current particle (-1: added since);
   // empty while no particle has been added or deleted since.

@@ -11,9 +11,10 @@ namespace dem {
 
 namespace {
 
-constexpr std::uint32_t kSystemStateVersion = 4;  // 2: walls save their stack id; 3: the two-level neighbour lists;
+constexpr std::uint32_t kSystemStateVersion = 5;  // 2: walls save their stack id; 3: the two-level neighbour lists;
                                                   // 4: no force, torque or inertia columns, float refresh
-                                                  //    offsets, no candidates.first, index_at_build may be empty
+                                                  //    offsets, no candidates.first, index_at_build may be empty;
+                                                  // 5: wall candidates, and walls' travel since the refresh
 // More history columns than any law could have: anything above is damage.
 constexpr std::uint64_t kMaxHistoryColumns = 64;
 
@@ -21,19 +22,20 @@ constexpr std::uint64_t kMaxHistoryColumns = 64;
 // on resume; a change of size catches most additions (not those that fit in
 // padding). The sizes are those of libstdc++ on x86-64.
 #if defined(__GLIBCXX__) && defined(__x86_64__)
-static_assert(sizeof(Wall) == 328, "Wall changed: save and load the new field below, then update this size");
+static_assert(sizeof(Wall) == 336, "Wall changed: save and load the new field below, then update this size");
 static_assert(sizeof(SystemParams) == 64, "SystemParams changed: save and load the new field below");
 static_assert(sizeof(MotionParams) == 40, "MotionParams changed: save and load the new field below");
 static_assert(sizeof(LinearSpringParams) == 56, "LinearSpringParams changed: save and load the new field below");
 static_assert(sizeof(PairList) == 176, "PairList changed: save and load the new array below");
 static_assert(sizeof(WallContactList) == 288, "WallContactList changed: save and load the new array below");
+static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save and load the new array below");
 // (pair_loop_, particle_loop_ and fused_loop_ are not saved: a split of the
 // work between threads and whether to hand results over, learnt again in a
 // few steps; nor is schedule_, an order of the work. Neither has any effect
 // on the results. PairList::serial
 // is not saved either: a loaded list is a new list, with a new serial; nor
 // WallContactList::block_totals, rewritten by every pass before it is read.)
-static_assert(sizeof(System) == 1656,
+static_assert(sizeof(System) == 1704,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 
@@ -182,6 +184,7 @@ void transferWall(IO& io, W& w, std::size_t index) {
   io(p + "contact_count", w.contact_count);
   io(p + "contact_stiffness_sum", w.contact_stiffness_sum);
   io(p + "travel_since_build", w.travel_since_build);
+  io(p + "travel_since_refresh", w.travel_since_refresh);
 }
 
 template <class IO, class L>
@@ -199,6 +202,12 @@ void transferPairs(IO& io, L& pairs) {
   io("pairs.partner_slot", pairs.partner_slot);
   io.columns("pairs.history", pairs.history);
   io("pairs.result", pairs.result);
+}
+
+template <class IO, class L>
+void transferWallCandidates(IO& io, L& candidates) {
+  io("wall_candidates.particle", candidates.particle);
+  io("wall_candidates.wall", candidates.wall);
 }
 
 template <class IO, class L>
@@ -314,6 +323,22 @@ void checkRowsAscend(const std::string& what, const AlignedVector<std::int32_t>&
     }
 }
 
+// Wall candidates as buildWallCandidateList lists them: as many walls as
+// particles, each (particle, wall) above the one before; particles are rows of
+// the wall contact list, which is refreshed from them.
+void checkWallCandidates(const WallCandidateList& candidates, std::size_t rows, std::size_t walls) {
+  checkSize("wall_candidates.wall", candidates.wall.size(), candidates.particle.size());
+  checkRange("wall_candidates.particle", candidates.particle, 0, static_cast<std::int64_t>(rows));
+  checkRange("wall_candidates.wall", candidates.wall, 0, static_cast<std::int64_t>(walls));
+  for (std::size_t k = 1; k < candidates.size(); ++k) {
+    const std::int32_t pi = candidates.particle[k - 1], wi = candidates.wall[k - 1];
+    const std::int32_t p = candidates.particle[k], w = candidates.wall[k];
+    if (p < pi || (p == pi && w <= wi))
+      inconsistent("wall_candidates[" + std::to_string(k) + "] = (" + std::to_string(p) + ", " + std::to_string(w) +
+                   ") is not above the one before it, (" + std::to_string(pi) + ", " + std::to_string(wi) + ")");
+  }
+}
+
 // The force list's two views of one set of slots: slot q lies in row first[q];
 // particle j's partner slots are exactly the slots whose second is j,
 // ascending. The gather and the handed results (handed_results.h) count on
@@ -398,6 +423,7 @@ void saveSystemState(const System& s, StateWriter& out) {
 
   transferCandidates(io, s.candidates_);
   transferPairs(io, s.pairs_);
+  transferWallCandidates(io, s.wall_candidates_);
   transferWallContacts(io, s.wall_contacts_);
   transferBuildState(io, s.built_at_, s.index_at_build_);
 }
@@ -467,6 +493,8 @@ void loadSystemState(System& s, StateReader& in) {
   transferCandidates(io, candidates);
   PairList pairs;
   transferPairs(io, pairs);
+  WallCandidateList wall_candidates;
+  transferWallCandidates(io, wall_candidates);
   WallContactList contacts;
   transferWallContacts(io, contacts);
   BuildPositions built_at;
@@ -481,6 +509,10 @@ void loadSystemState(System& s, StateReader& in) {
   if (!(clock.max_displacement2 >= 0.0 && std::isfinite(clock.max_displacement2)) ||
       !(clock.travel_before_refresh >= 0.0 && std::isfinite(clock.travel_before_refresh)))
     inconsistent("neighbour displacement bounds are negative or not finite");
+  for (const Wall& w : walls)
+    if (!(w.travel_since_build >= 0.0 && std::isfinite(w.travel_since_build)) ||
+        !(w.travel_since_refresh >= 0.0 && std::isfinite(w.travel_since_refresh)))
+      inconsistent("wall '" + w.name + "': its travel since the last build or refresh is negative or not finite");
   const std::size_t n = particles.size();
   const int h = historySize(law);
   const bool current = !clock.rebuild_requested;
@@ -515,6 +547,7 @@ void loadSystemState(System& s, StateReader& in) {
   checkSize("wall_contacts.stiffness", contacts.stiffness.size(), entries);
   checkSize("wall_contacts.normal_force", contacts.normal_force.size(), entries);
   checkHistory("wall_contacts.history", contacts.history, h, entries, current);
+  checkWallCandidates(wall_candidates, contact_rows, walls.size());
 
   // Empty: every particle is where it was at the last build.
   if (!index_at_build.empty()) checkSize("neighbours.index_at_build", index_at_build.size(), n);
@@ -557,6 +590,7 @@ void loadSystemState(System& s, StateReader& in) {
   s.walls_ = std::move(walls);
   s.candidates_ = std::move(candidates);
   s.pairs_ = std::move(pairs);
+  s.wall_candidates_ = std::move(wall_candidates);
   s.wall_contacts_ = std::move(contacts);
   s.built_at_ = std::move(built_at);
   s.index_at_build_ = std::move(index_at_build);

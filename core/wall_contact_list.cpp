@@ -3,33 +3,69 @@
 namespace dem {
 
 namespace {
-template <class Visit>
-void forEachWallInReach(const ParticleStore& p, std::span<const Wall> walls, double skin, std::size_t i,
-                        Visit&& visit) {
-  const Eigen::Vector3d centre = p.position(i);
+// Whether sphere i's surface is within `reach` of the wall's.
+bool withinReach(const ParticleStore& p, const Wall& wall, std::size_t i, double reach) {
   const double r = p.radius()[i];
-  for (std::size_t w = 0; w < walls.size(); ++w) {
-    const WallGap gap = wallGap(walls[w], centre, r, skin);
-    if (gap.applies && gap.distance < r + skin) visit(static_cast<std::int32_t>(w));
-  }
+  const WallGap gap = wallGap(wall, p.position(i), r, reach);
+  return gap.applies && gap.distance < r + reach;
 }
 }  // namespace
 
-void buildWallContactList(const ParticleStore& particles, std::span<const Wall> walls, double skin, int history_size,
-                          std::span<const std::int32_t> new_to_old, const WallContactList& previous,
-                          WallContactList& out) {
+void buildWallCandidateList(const ParticleStore& particles, std::span<const Wall> walls, double skin,
+                            WallCandidateList& out) {
   const std::size_t n = particles.size();
   const std::ptrdiff_t nn = static_cast<std::ptrdiff_t>(n);
-  out.row_start.assign(n + 1, 0);
+  // Where each particle's candidates start, for this build only.
+  AlignedVector<std::int32_t> start(n + 1, 0);
 #pragma omp parallel for schedule(static)
   for (std::ptrdiff_t i = 0; i < nn; ++i) {
     std::int32_t count = 0;
-    forEachWallInReach(particles, walls, skin, static_cast<std::size_t>(i), [&](std::int32_t) { ++count; });
-    out.row_start[static_cast<std::size_t>(i) + 1] = count;
+    for (const Wall& wall : walls) count += withinReach(particles, wall, static_cast<std::size_t>(i), skin) ? 1 : 0;
+    start[static_cast<std::size_t>(i) + 1] = count;
   }
+  for (std::size_t i = 0; i < n; ++i) start[i + 1] += start[i];
+  const std::size_t count = static_cast<std::size_t>(start[n]);
+  out.particle.resize(count);
+  out.wall.resize(count);
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t i = 0; i < nn; ++i) {
+    std::size_t k = static_cast<std::size_t>(start[static_cast<std::size_t>(i)]);
+    for (std::size_t w = 0; w < walls.size(); ++w) {
+      if (!withinReach(particles, walls[w], static_cast<std::size_t>(i), skin)) continue;
+      out.particle[k] = static_cast<std::int32_t>(i);
+      out.wall[k++] = static_cast<std::int32_t>(w);
+    }
+  }
+}
+
+void buildWallContactList(const ParticleStore& particles, std::span<const Wall> walls,
+                          const WallCandidateList& candidates, double gap, int history_size,
+                          std::span<const std::int32_t> new_to_old, const WallContactList& previous,
+                          WallContactList& out) {
+  const std::size_t n = particles.size();
+  const std::size_t candidate_count = candidates.size();
+  const std::ptrdiff_t cc = static_cast<std::ptrdiff_t>(candidate_count);
+  std::vector<std::uint8_t> is_close(candidate_count);
+#pragma omp parallel for schedule(static)
+  for (std::ptrdiff_t k = 0; k < cc; ++k) {
+    const std::size_t c = static_cast<std::size_t>(k);
+    is_close[c] = withinReach(particles, walls[static_cast<std::size_t>(candidates.wall[c])],
+                              static_cast<std::size_t>(candidates.particle[c]), gap);
+  }
+  // Rows in the candidates' order; a few thousand entries, in one pass.
+  out.row_start.assign(n + 1, 0);
+  for (std::size_t c = 0; c < candidate_count; ++c)
+    out.row_start[static_cast<std::size_t>(candidates.particle[c]) + 1] += is_close[c];
   for (std::size_t i = 0; i < n; ++i) out.row_start[i + 1] += out.row_start[i];
   const std::size_t entries = static_cast<std::size_t>(out.row_start[n]);
   out.wall.resize(entries);
+  std::vector<std::int32_t> entry_particle(entries);
+  for (std::size_t c = 0, e = 0; c < candidate_count; ++c) {
+    if (!is_close[c]) continue;
+    entry_particle[e] = candidates.particle[c];
+    out.wall[e++] = candidates.wall[c];
+  }
+
   out.history.assign(static_cast<std::size_t>(history_size), AlignedVector<double>(entries, 0.0));
   for (int c = 0; c < 3; ++c) {
     out.force[c].assign(entries, 0.0);
@@ -38,31 +74,28 @@ void buildWallContactList(const ParticleStore& particles, std::span<const Wall> 
   out.stiffness.assign(entries, 0.0);
   out.normal_force.assign(entries, 0.0);
   const bool has_past = previous.size() > 0 && static_cast<int>(previous.history.size()) == history_size;
-
+  if (!has_past) return;
+  const std::ptrdiff_t ee = static_cast<std::ptrdiff_t>(entries);
 #pragma omp parallel for schedule(static)
-  for (std::ptrdiff_t i = 0; i < nn; ++i) {
-    std::int32_t k = out.row_start[static_cast<std::size_t>(i)];
-    forEachWallInReach(particles, walls, skin, static_cast<std::size_t>(i), [&](std::int32_t w) {
-      out.wall[static_cast<std::size_t>(k)] = w;
-      const std::int32_t old_i = new_to_old[static_cast<std::size_t>(i)];
-      if (has_past && old_i >= 0) {
-        for (std::int32_t o = previous.row_start[static_cast<std::size_t>(old_i)];
-             o < previous.row_start[static_cast<std::size_t>(old_i) + 1]; ++o) {
-          if (previous.wall[static_cast<std::size_t>(o)] != w) continue;
-          const std::size_t to = static_cast<std::size_t>(k), from = static_cast<std::size_t>(o);
-          for (int h = 0; h < history_size; ++h)
-            out.history[static_cast<std::size_t>(h)][to] = previous.history[static_cast<std::size_t>(h)][from];
-          // The last force too, so that measurements between steps still see it.
-          for (int c = 0; c < 3; ++c) {
-            out.force[c][to] = previous.force[c][from];
-            out.moment[c][to] = previous.moment[c][from];
-          }
-          out.stiffness[to] = previous.stiffness[from];
-          out.normal_force[to] = previous.normal_force[from];
-        }
+  for (std::ptrdiff_t k = 0; k < ee; ++k) {
+    const std::size_t to = static_cast<std::size_t>(k);
+    const std::int32_t i = entry_particle[to];
+    const std::int32_t old_i = new_to_old.empty() ? i : new_to_old[static_cast<std::size_t>(i)];
+    if (old_i < 0) continue;  // added since the last build
+    const std::size_t old_row = static_cast<std::size_t>(old_i);
+    for (std::int32_t o = previous.row_start[old_row]; o < previous.row_start[old_row + 1]; ++o) {
+      const std::size_t from = static_cast<std::size_t>(o);
+      if (previous.wall[from] != out.wall[to]) continue;
+      for (int h = 0; h < history_size; ++h)
+        out.history[static_cast<std::size_t>(h)][to] = previous.history[static_cast<std::size_t>(h)][from];
+      // The last force too, so that measurements between steps still see it.
+      for (int c = 0; c < 3; ++c) {
+        out.force[c][to] = previous.force[c][from];
+        out.moment[c][to] = previous.moment[c][from];
       }
-      ++k;
-    });
+      out.stiffness[to] = previous.stiffness[from];
+      out.normal_force[to] = previous.normal_force[from];
+    }
   }
 }
 

@@ -1,7 +1,12 @@
-// Candidate sphere-wall contacts, stored by particle (CSR): for particle i, the
-// walls within reach are wall[row_start[i] .. row_start[i+1]). Each entry keeps
-// its own history; the particle pass writes what the contact did so the walls'
-// totals can be summed in a fixed order.
+// Sphere-wall contacts in two levels, as the pairs' lists (pair_list.h). The
+// candidates are the (sphere, wall) pairs whose surfaces were within the skin
+// at the last cell search, a short list of its own: most spheres touch no
+// wall. The contact list, refreshed from them with the pairs' force list,
+// holds those within the force list's gap, stored by particle (CSR): for
+// particle i, wall[row_start[i] .. row_start[i+1]). Each entry keeps its own
+// history; the particle pass writes what the contact did so the walls' totals
+// can be summed in a fixed order. Only contact-list entries are evaluated: in
+// the NGI device a third of the candidates are farther than the gap.
 #pragma once
 
 #include <cstdint>
@@ -35,6 +40,14 @@ struct WallTotals {
   }
 };
 
+// (particle[k], wall[k]), ascending by particle and, within one, by wall.
+struct WallCandidateList {
+  AlignedVector<std::int32_t> particle;
+  AlignedVector<std::int32_t> wall;
+
+  std::size_t size() const { return wall.size(); }
+};
+
 struct WallContactList {
   AlignedVector<std::int32_t> row_start;  // n + 1
   AlignedVector<std::int32_t> wall;       // wall index of each entry
@@ -63,9 +76,15 @@ struct WallContactList {
   }
 };
 
-// Lists, for every particle, the walls whose surface is within skin of its
-// surface, and carries histories and last forces over from `previous` (see buildPairList).
-void buildWallContactList(const ParticleStore& particles, std::span<const Wall> walls, double skin, int history_size,
+// Lists every (particle, wall) whose surfaces are within skin of each other.
+void buildWallCandidateList(const ParticleStore& particles, std::span<const Wall> walls, double skin,
+                            WallCandidateList& out);
+
+// Lists the candidates within `gap`, and carries histories and last forces
+// over from `previous`, whose particle new_to_old[i] is now particle i (empty:
+// the same particles in the same order; see buildPairList).
+void buildWallContactList(const ParticleStore& particles, std::span<const Wall> walls,
+                          const WallCandidateList& candidates, double gap, int history_size,
                           std::span<const std::int32_t> new_to_old, const WallContactList& previous,
                           WallContactList& out);
 

@@ -71,6 +71,7 @@ void Wall::advance(double dt) {
     z_max += velocity.z() * dt;
   }
   travel_since_build += travel;
+  travel_since_refresh += travel;
 }
 
 WallGap wallGap(const Wall& wall, const Eigen::Vector3d& centre, double radius, double reach) {

@@ -65,8 +65,10 @@ struct Wall {
   int contact_count = 0;
   double contact_stiffness_sum = 0.0;  // N/m, sum of contact normal stiffnesses (servo gain)
 
-  // Distance the wall surface has moved since the last neighbour build.
-  double travel_since_build = 0.0;  // m
+  // Distance the wall surface has moved since the last neighbour build, and
+  // since the last refresh of the wall contact list (wall_contact_list.h).
+  double travel_since_build = 0.0;    // m
+  double travel_since_refresh = 0.0;  // m
 
   static Wall plane(std::string name, const Eigen::Vector3d& point, const Eigen::Vector3d& inward_normal);
   static Wall cylinder(std::string name, const Eigen::Vector3d& axis_point, double radius, double z_min, double z_max);

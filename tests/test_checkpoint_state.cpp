@@ -110,9 +110,9 @@ struct Snapshot {
   std::vector<std::vector<double>> columns;  // every real particle column
   std::vector<std::uint32_t> flags;
   std::vector<std::int64_t> ids;
-  std::vector<double> walls;  // per wall: origin, radius, force, moment, normal force, stiffness sum, travel
+  std::vector<double> walls;  // per wall: origin, radius, force, moment, normal force, stiffness sum, travels
   std::vector<int> wall_contact_counts;
-  std::vector<std::int32_t> first, second, contact_walls;
+  std::vector<std::int32_t> first, second, contact_walls, candidate_particles, candidate_walls;
   std::vector<std::vector<double>> pair_history, wall_history;
   // What the last step wrote per contact: measurements read it before the next step.
   std::vector<PairResult> pair_results;
@@ -133,7 +133,8 @@ Snapshot snapshot(const System& s) {
   for (const Wall& w : s.walls()) {
     for (const Eigen::Vector3d& v : {w.origin, w.force, w.moment})
       snap.walls.insert(snap.walls.end(), v.begin(), v.end());
-    snap.walls.insert(snap.walls.end(), {w.radius, w.normal_force, w.contact_stiffness_sum, w.travel_since_build});
+    snap.walls.insert(snap.walls.end(), {w.radius, w.normal_force, w.contact_stiffness_sum, w.travel_since_build,
+                                         w.travel_since_refresh});
     snap.wall_contact_counts.push_back(w.contact_count);
   }
   snap.first.assign(s.pairs().first.begin(), s.pairs().first.end());
@@ -143,6 +144,8 @@ Snapshot snapshot(const System& s) {
   snap.pair_results.assign(s.pairs().result.begin(), s.pairs().result.end());
   const WallContactList& wc = s.wallContacts();
   snap.contact_walls.assign(wc.wall.begin(), wc.wall.end());
+  snap.candidate_particles.assign(s.wallCandidates().particle.begin(), s.wallCandidates().particle.end());
+  snap.candidate_walls.assign(s.wallCandidates().wall.begin(), s.wallCandidates().wall.end());
   for (const auto* column : {&wc.force[0], &wc.force[1], &wc.force[2], &wc.moment[0], &wc.moment[1], &wc.moment[2],
                              &wc.stiffness, &wc.normal_force})
     snap.wall_contact_results.insert(snap.wall_contact_results.end(), column->begin(), column->end());
@@ -175,6 +178,8 @@ void expectSameBits(const Snapshot& a, const Snapshot& b) {
   EXPECT_TRUE(sameBits(a.pair_history, b.pair_history)) << "pair histories";
   EXPECT_TRUE(sameBits(a.wall_history, b.wall_history)) << "wall contact histories";
   EXPECT_TRUE(sameBits(a.contact_walls, b.contact_walls)) << "wall contact list";
+  EXPECT_TRUE(sameBits(a.candidate_particles, b.candidate_particles) && sameBits(a.candidate_walls, b.candidate_walls))
+      << "wall candidates";
   EXPECT_TRUE(sameBits(a.pair_results, b.pair_results)) << "per-slot pair results";
   EXPECT_TRUE(sameBits(a.wall_contact_results, b.wall_contact_results)) << "per-contact wall results";
   EXPECT_TRUE(sameBits(a.clock, b.clock)) << "time and time step";
@@ -690,6 +695,44 @@ TEST(CheckpointState, InconsistentContentIsRefusedBeforeItChangesTheSystem) {
       EXPECT_STATE_ERROR(loadFromString(s, bytes), "checkpoint engine state is inconsistent: " + e.message);
       EXPECT_EQ(s.stepCount(), 0u);
     }
+  }
+  // Wall candidates naming a particle beyond the rows, or out of their order.
+  {
+    const std::string saved = saveToString(buildSmallBox());
+    const auto at = [&saved](const std::string& block, std::size_t k) {
+      std::int32_t v = 0;
+      std::memcpy(&v, saved.data() + elementsOf(saved, block) + k * sizeof v, sizeof v);
+      return v;
+    };
+    const std::int32_t p0 = at("wall_candidates.particle", 0), w0 = at("wall_candidates.wall", 0);
+    const std::int32_t far = 1 << 20;
+    std::string beyond = saved;
+    std::memcpy(beyond.data() + elementsOf(beyond, "wall_candidates.particle"), &far, sizeof far);
+    resealChecksum(beyond);
+    System s = buildBox(sandLaw());
+    EXPECT_STATE_ERROR(
+        loadFromString(s, beyond),
+        "checkpoint engine state is inconsistent: wall_candidates.particle[0] = 1048576 is outside [0, ");
+    // The second candidate made a copy of the first.
+    std::string repeated = saved;
+    std::memcpy(repeated.data() + elementsOf(repeated, "wall_candidates.particle") + sizeof p0, &p0, sizeof p0);
+    std::memcpy(repeated.data() + elementsOf(repeated, "wall_candidates.wall") + sizeof w0, &w0, sizeof w0);
+    resealChecksum(repeated);
+    EXPECT_STATE_ERROR(loadFromString(s, repeated), "checkpoint engine state is inconsistent: wall_candidates[1] = (" +
+                                                        std::to_string(p0) + ", " + std::to_string(w0) +
+                                                        ") is not above the one before it");
+    EXPECT_EQ(s.stepCount(), 0u);
+  }
+  // A wall's travel that would switch off the staleness test.
+  for (const std::string block : {"walls[2].travel_since_build", "walls[2].travel_since_refresh"}) {
+    std::string bytes = saveToString(buildSmallBox());
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    std::memcpy(bytes.data() + elementsOf(bytes, block), &nan, sizeof nan);
+    resealChecksum(bytes);
+    System s = buildBox(sandLaw());
+    EXPECT_STATE_ERROR(loadFromString(s, bytes),
+                       "its travel since the last build or refresh is negative or not finite");
+    EXPECT_EQ(s.stepCount(), 0u);
   }
   // A displacement bound that would switch off the staleness test.
   for (const std::string block : {"neighbours.travel_before_refresh", "neighbours.max_displacement2"}) {

@@ -270,16 +270,174 @@ TEST(NeighbourSearch, ARefreshBetweenStepsKeepsTheLastForces) {
       if (list.carriesForce(k)) out[{list.first[k], list.second[k]}] = list.forceOnFirst(k);
     return out;
   };
+  // And of the wall contacts touching, by sphere id and wall.
+  auto wall_forces = [&] {
+    std::map<std::pair<std::int64_t, std::int32_t>, Eigen::Vector3d> out;
+    const WallContactList& wc = s.wallContacts();
+    for (std::size_t i = 0; i + 1 < wc.row_start.size(); ++i)
+      for (std::int32_t e = wc.row_start[i]; e < wc.row_start[i + 1]; ++e) {
+        const std::size_t k = static_cast<std::size_t>(e);
+        if (wc.stiffness[k] != 0.0)
+          out[{s.particles().ids()[i], wc.wall[k]}] = Eigen::Vector3d(wc.force[0][k], wc.force[1][k], wc.force[2][k]);
+      }
+    return out;
+  };
   bool refreshed_between_steps = false;
   for (int k = 0; k < 20000 && !refreshed_between_steps; ++k) {
     s.step();
     const auto before = forces();
+    const auto walls_before = wall_forces();
     const std::uint64_t refreshes = s.refreshCount(), rebuilds = s.rebuildCount();
     s.updateNeighbours();
     if (s.refreshCount() == refreshes || s.rebuildCount() != rebuilds) continue;
     refreshed_between_steps = true;
     ASSERT_GT(before.size(), 500u);
+    ASSERT_GT(walls_before.size(), 100u);
     EXPECT_EQ(forces(), before);
+    EXPECT_EQ(wall_forces(), walls_before);
   }
   EXPECT_TRUE(refreshed_between_steps);
+}
+
+// --- Wall contacts: candidates within the skin, the contact list within the gap.
+
+namespace {
+
+using IdWall = std::pair<std::int64_t, std::int32_t>;
+
+// (id, wall) of every sphere whose surface is within `reach` of a wall's.
+std::set<IdWall> bruteForceWalls(const System& s, double reach) {
+  const ParticleStore& p = s.particles();
+  std::set<IdWall> out;
+  for (std::size_t i = 0; i < p.size(); ++i)
+    for (std::size_t w = 0; w < s.walls().size(); ++w) {
+      const WallGap gap = wallGap(s.walls()[w], p.position(i), p.radius()[i], reach);
+      if (gap.applies && gap.distance < p.radius()[i] + reach) out.insert({p.ids()[i], static_cast<std::int32_t>(w)});
+    }
+  return out;
+}
+
+std::set<IdWall> listedWalls(const System& s) {
+  const WallContactList& wc = s.wallContacts();
+  std::set<IdWall> out;
+  for (std::size_t i = 0; i + 1 < wc.row_start.size(); ++i)
+    for (const std::int32_t w : wc.row(i)) out.insert({s.particles().ids()[i], w});
+  return out;
+}
+
+std::set<IdWall> wallCandidates(const System& s) {
+  const WallCandidateList& c = s.wallCandidates();
+  std::set<IdWall> out;
+  for (std::size_t k = 0; k < c.size(); ++k)
+    out.insert({s.particles().ids()[static_cast<std::size_t>(c.particle[k])], c.wall[k]});
+  return out;
+}
+
+}  // namespace
+
+// A cloud in an NGI-like device: three rings of one stack, the middle one
+// offset, and disc caps. After each cell search the candidates are the walls
+// within the skin and the contact list those within the force list's gap.
+TEST(WallContactLists, MatchBruteForceAfterEachSearch) {
+  const double skin = 5e-5, r_min = 1.25e-4, R = 2.5e-3, H = 3e-3;
+  System s = makeSystem(sandLaw(), skin);
+  addRandomCloud(s, 3000, r_min, Eigen::Vector3d(-R, -R, 0.0), Eigen::Vector3d(R, R, H), 11);
+  for (int k = 0; k < 3; ++k)
+    s.addWall(Wall::cylinder("ring", Eigen::Vector3d(k == 1 ? 1e-4 : 0.0, 0.0, 0.0), R, k * H / 3, (k + 1) * H / 3)
+                  .inStack(0)
+                  .withMaterial(1e6, 0.475));
+  s.addWall(
+      Wall::plane("cap-", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ()).boundedByDisc(R).withMaterial(1e6, 0.475));
+  s.addWall(Wall::plane("cap+", Eigen::Vector3d(0.0, 0.0, H), -Eigen::Vector3d::UnitZ())
+                .boundedByDisc(R)
+                .withMaterial(1e6, 0.475));
+  const double gap = s.params().force_gap_fraction * skin;
+  Random rng(12);
+  for (int search = 0; search < 3; ++search) {
+    s.invalidateNeighbours();
+    s.updateNeighbours();
+    const std::set<IdWall> within_skin = bruteForceWalls(s, skin), within_gap = bruteForceWalls(s, gap);
+    ASSERT_GT(within_gap.size(), 50u) << "the test needs spheres at the walls";
+    ASSERT_LT(within_gap.size(), within_skin.size()) << "the test needs candidates beyond the gap";
+    EXPECT_EQ(wallCandidates(s), within_skin);
+    EXPECT_EQ(listedWalls(s), within_gap);
+    const WallCandidateList& c = s.wallCandidates();
+    for (std::size_t k = 1; k < c.size(); ++k)
+      EXPECT_TRUE(c.particle[k - 1] < c.particle[k] ||
+                  (c.particle[k - 1] == c.particle[k] && c.wall[k - 1] < c.wall[k]))
+          << "candidate " << k << " out of order";
+    for (std::size_t i = 0; i < s.particles().size(); ++i)
+      for (int q = 0; q < 3; ++q) s.particles().pos(q)[i] += rng.uniform(-1e-4, 1e-4);
+  }
+}
+
+// Spheres 4 um apart and 2 um from the walls (twice the force list's gap),
+// flying at up to 0.5 m/s, the lid descending and shearing and one side
+// closing in: at every step every sphere touching a wall is in the contact
+// list, though the list is refreshed from the candidates many times between
+// searches and new contacts begin all the time.
+TEST(WallContactLists, HoldEveryTouchingSphereWhileParticlesAndWallsMove) {
+  System s = makeSystem(sandLaw(), 2e-5, 0.7);
+  const int per_side = 8;
+  const double r = 1e-4, squeeze = -0.02;
+  addSqueezedLattice(s, per_side, r, squeeze, 0.0, 0.5, 5);
+  addBoxWalls(s, latticeSide(per_side, r, squeeze), 1e6, 0.475);
+  s.walls()[5].velocity = Eigen::Vector3d(0.2, 0.0, -1.0);
+  s.walls()[1].velocity = Eigen::Vector3d(-0.5, 0.0, 0.0);
+  s.setTimeStep(1e-8);
+  ASSERT_TRUE(bruteForceWalls(s, 1.5e-6).empty()) << "the spheres should start clear of the walls";
+  std::set<IdWall> touched;
+  for (int k = 0; k < 3000; ++k) {
+    s.step();
+    s.updateNeighbours();  // as the next step would: the list it evaluates
+    const std::set<IdWall> listed = listedWalls(s);
+    for (const IdWall& touching : bruteForceWalls(s, 0.0)) {
+      touched.insert(touching);
+      ASSERT_TRUE(listed.count(touching)) << "step " << k << ": sphere " << touching.first << " touches wall "
+                                          << touching.second << " but is not in the contact list";
+    }
+  }
+  EXPECT_GT(touched.size(), 150u) << "the test needs many contacts to begin";
+  EXPECT_GT(s.refreshCount(), 5 * s.rebuildCount()) << "the test should refresh the list far more often than search";
+}
+
+// A sphere at rest and a wall closing in: only the wall's travel says when to
+// refresh the contact list. Each step's force is the bits of a run that
+// evaluates every candidate (a gap of the whole skin).
+TEST(WallContactLists, AWallsTravelRefreshesTheList) {
+  auto run = [](double force_gap_fraction, std::uint64_t& refreshes) {
+    SystemParams sp;
+    sp.skin = 1e-5;
+    sp.force_gap_fraction = force_gap_fraction;
+    System s(linearSpringLaw(sandLaw()), sp);
+    const double r = 1e-4;
+    s.addParticle({Eigen::Vector3d::Zero(), r, kDensity});
+    // 3 um away, well within half the skin: no cell search before contact.
+    s.addWall(
+        Wall::plane("lid", Eigen::Vector3d(0.0, 0.0, r + 3e-6), -Eigen::Vector3d::UnitZ()).withMaterial(1e6, 0.475));
+    // A floor 2 um below, which the sphere meets once the lid has pushed it.
+    s.addWall(
+        Wall::plane("floor", Eigen::Vector3d(0.0, 0.0, -r - 2e-6), Eigen::Vector3d::UnitZ()).withMaterial(1e6, 0.475));
+    s.walls()[0].velocity = Eigen::Vector3d(0.0, 0.0, -0.25);  // 5 nm a step
+    s.setTimeStep(2e-8);
+    std::vector<double> forces;
+    for (int k = 0; k < 900; ++k) {
+      s.step();
+      forces.push_back(s.walls()[0].force.z());
+      forces.push_back(s.walls()[1].force.z());
+    }
+    refreshes = s.refreshCount();
+    EXPECT_EQ(s.rebuildCount(), 1u) << "the wall should not travel half the skin";
+    return forces;
+  };
+  std::uint64_t refreshes_full = 0, refreshes = 0;
+  const std::vector<double> full = run(1.0, refreshes_full), near = run(0.05, refreshes);
+  double lid_most = 0.0, floor_most = 0.0;
+  for (std::size_t k = 0; k < full.size(); k += 2) lid_most = std::max(lid_most, full[k]);
+  for (std::size_t k = 1; k < full.size(); k += 2) floor_most = std::min(floor_most, full[k]);
+  EXPECT_GT(lid_most, 0.0) << "the lid should meet the sphere";
+  EXPECT_LT(floor_most, 0.0) << "the sphere should meet the floor";
+  EXPECT_GT(refreshes, 5u);
+  ASSERT_EQ(full.size(), near.size());
+  EXPECT_EQ(std::memcmp(full.data(), near.data(), full.size() * sizeof(double)), 0);
 }
