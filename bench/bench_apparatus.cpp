@@ -69,8 +69,10 @@ void apparatusBenchmark(benchmark::State& state, Apparatus a, std::int64_t threa
   System system = apparatusSystem(a);
   const double loop_s = timedLoop(state, [&] { system.step(); });
   setParticleCounters(state, system.particles().size(), loop_s);
-  state.counters["wall_candidates"] = static_cast<double>(system.wallContacts().size());
+  state.counters["wall_candidates"] = static_cast<double>(system.wallCandidates().size());
+  state.counters["wall_contacts"] = static_cast<double>(system.wallContacts().size());
   state.counters["rebuilds"] = static_cast<double>(system.rebuildCount() - 1);
+  state.counters["refreshes"] = static_cast<double>(system.refreshCount());
 }
 
 }  // namespace

@@ -110,14 +110,20 @@ bool System::neighboursStale() const {
   return false;
 }
 
-// The force list and the wall contact list hold while no particle and no wall
-// can have moved half the gap since the refresh.
+// The force list holds while no particle can have moved half the gap since the
+// refresh. The wall contact list holds while no wall has moved, with the
+// farthest particle, as far as its nearest candidate left out was: a wall far
+// from every sphere may race ahead without refreshes (a servo approaching).
 bool System::forceListStale() const {
+  const double rounding = BuildPositions::kOffsetRounding * params_.skin;
   // Less the offsets' rounding, so that no particle ever moves more than half the gap unseen.
-  const double half_gap = std::max(0.0, 0.5 * forceGap() - BuildPositions::kOffsetRounding * params_.skin);
+  const double half_gap = std::max(0.0, 0.5 * forceGap() - rounding);
   if (max_displacement2_ > half_gap * half_gap) return true;
-  for (const Wall& w : walls_)
-    if (w.travel_since_refresh > half_gap) return true;
+  const std::vector<double>& least_clearance = wall_contacts_.least_clearance;
+  if (least_clearance.size() != walls_.size()) return true;
+  const double particle_travel = std::sqrt(max_displacement2_) + rounding;
+  for (std::size_t w = 0; w < walls_.size(); ++w)
+    if (walls_[w].travel_since_refresh + particle_travel >= least_clearance[w]) return true;
   return false;
 }
 
@@ -154,6 +160,7 @@ void System::rebuild() {
   buildWallCandidateList(particles_, walls_, params_.skin, wall_candidates_);
   WallContactList fresh_walls;
   buildWallContactList(particles_, walls_, wall_candidates_, forceGap(), h, new_to_old, wall_contacts_, fresh_walls);
+  fresh_walls.block_totals.swap(wall_contacts_.block_totals);  // scratch: sized for the walls and blocks
   wall_contacts_ = std::move(fresh_walls);
 
   built_at_.reset(particles_);
@@ -194,6 +201,7 @@ void System::refreshForceList() {
   WallContactList fresh_walls;
   buildWallContactList(particles_, walls_, wall_candidates_, forceGap(), historySize(law_), {}, wall_contacts_,
                        fresh_walls);
+  fresh_walls.block_totals.swap(wall_contacts_.block_totals);
   wall_contacts_ = std::move(fresh_walls);
   for (Wall& w : walls_) w.travel_since_refresh = 0.0;
   max_displacement2_ = 0.0;

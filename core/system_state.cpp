@@ -14,7 +14,8 @@ namespace {
 constexpr std::uint32_t kSystemStateVersion = 5;  // 2: walls save their stack id; 3: the two-level neighbour lists;
                                                   // 4: no force, torque or inertia columns, float refresh
                                                   //    offsets, no candidates.first, index_at_build may be empty;
-                                                  // 5: wall candidates, and walls' travel since the refresh
+                                                  // 5: wall candidates, walls' travel since the refresh and
+                                                  //    the least clearance of their candidates left out
 // More history columns than any law could have: anything above is damage.
 constexpr std::uint64_t kMaxHistoryColumns = 64;
 
@@ -27,7 +28,7 @@ static_assert(sizeof(SystemParams) == 64, "SystemParams changed: save and load t
 static_assert(sizeof(MotionParams) == 40, "MotionParams changed: save and load the new field below");
 static_assert(sizeof(LinearSpringParams) == 56, "LinearSpringParams changed: save and load the new field below");
 static_assert(sizeof(PairList) == 176, "PairList changed: save and load the new array below");
-static_assert(sizeof(WallContactList) == 288, "WallContactList changed: save and load the new array below");
+static_assert(sizeof(WallContactList) == 312, "WallContactList changed: save and load the new array below");
 static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save and load the new array below");
 // (pair_loop_, particle_loop_ and fused_loop_ are not saved: a split of the
 // work between threads and whether to hand results over, learnt again in a
@@ -35,7 +36,7 @@ static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save 
 // on the results. PairList::serial
 // is not saved either: a loaded list is a new list, with a new serial; nor
 // WallContactList::block_totals, rewritten by every pass before it is read.)
-static_assert(sizeof(System) == 1704,
+static_assert(sizeof(System) == 1728,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 
@@ -219,6 +220,7 @@ void transferWallContacts(IO& io, L& wc) {
   for (int c = 0; c < 3; ++c) io(std::string("wall_contacts.moment.") + kAxes[c], wc.moment[c]);
   io("wall_contacts.stiffness", wc.stiffness);
   io("wall_contacts.normal_force", wc.normal_force);
+  io("wall_contacts.least_clearance", wc.least_clearance);
 }
 
 template <class IO, class B, class I>
@@ -548,6 +550,11 @@ void loadSystemState(System& s, StateReader& in) {
   checkSize("wall_contacts.normal_force", contacts.normal_force.size(), entries);
   checkHistory("wall_contacts.history", contacts.history, h, entries, current);
   checkWallCandidates(wall_candidates, contact_rows, walls.size());
+  // Empty: a list never built. A NaN or a negative clearance would hide a wall's candidates.
+  if (!contacts.least_clearance.empty() || current)
+    checkSize("wall_contacts.least_clearance", contacts.least_clearance.size(), walls.size());
+  for (const double c : contacts.least_clearance)
+    if (!(c >= 0.0)) inconsistent("wall_contacts.least_clearance holds a value that is negative or not a number");
 
   // Empty: every particle is where it was at the last build.
   if (!index_at_build.empty()) checkSize("neighbours.index_at_build", index_at_build.size(), n);

@@ -1,5 +1,8 @@
 #include "wall_contact_list.h"
 
+#include <algorithm>
+#include <limits>
+
 namespace dem {
 
 namespace {
@@ -8,6 +11,16 @@ bool withinReach(const ParticleStore& p, const Wall& wall, std::size_t i, double
   const double r = p.radius()[i];
   const WallGap gap = wallGap(wall, p.position(i), r, reach);
   return gap.applies && gap.distance < r + reach;
+}
+
+// How far sphere i and the wall must move towards each other before they can
+// touch, for a sphere not within `reach`: its surface's distance from the
+// wall, or `reach` where the sphere lies beyond the wall's extent (the extent
+// tests move no faster than the sphere and the wall).
+double clearanceBeyond(const ParticleStore& p, const Wall& wall, std::size_t i, double reach) {
+  const double r = p.radius()[i];
+  const WallGap gap = wallGap(wall, p.position(i), r, reach);
+  return gap.applies ? std::max(reach, gap.distance - r) : reach;
 }
 }  // namespace
 
@@ -46,11 +59,19 @@ void buildWallContactList(const ParticleStore& particles, std::span<const Wall> 
   const std::size_t candidate_count = candidates.size();
   const std::ptrdiff_t cc = static_cast<std::ptrdiff_t>(candidate_count);
   std::vector<std::uint8_t> is_close(candidate_count);
+  std::vector<double> clearance(candidate_count);  // of the candidates left out
 #pragma omp parallel for schedule(static)
   for (std::ptrdiff_t k = 0; k < cc; ++k) {
     const std::size_t c = static_cast<std::size_t>(k);
-    is_close[c] = withinReach(particles, walls[static_cast<std::size_t>(candidates.wall[c])],
-                              static_cast<std::size_t>(candidates.particle[c]), gap);
+    const Wall& wall = walls[static_cast<std::size_t>(candidates.wall[c])];
+    const std::size_t i = static_cast<std::size_t>(candidates.particle[c]);
+    is_close[c] = withinReach(particles, wall, i, gap);
+    if (!is_close[c]) clearance[c] = clearanceBeyond(particles, wall, i, gap);
+  }
+  out.least_clearance.assign(walls.size(), std::numeric_limits<double>::infinity());
+  for (std::size_t c = 0; c < candidate_count; ++c) {
+    double& least = out.least_clearance[static_cast<std::size_t>(candidates.wall[c])];
+    if (!is_close[c]) least = std::min(least, clearance[c]);
   }
   // Rows in the candidates' order; a few thousand entries, in one pass.
   out.row_start.assign(n + 1, 0);

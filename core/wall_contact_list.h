@@ -64,6 +64,12 @@ struct WallContactList {
   // order that does not depend on the threads. Block b's totals for wall w
   // are block_totals[b * walls + w]; rewritten at every pass, never saved.
   std::vector<WallTotals> block_totals;
+  // For each wall, the least surface clearance (m) at this list's build of
+  // its candidates left out of it (+inf when it left none out): until the
+  // wall and a particle together move that far, no left-out candidate can
+  // touch (System::forceListStale). A candidate outside a bounded wall's
+  // extent counts the gap, the least it can be.
+  std::vector<double> least_clearance;
 
   std::size_t size() const { return wall.size(); }
   // Room for the totals of `blocks` blocks on `walls` walls (allocates only when either changes).
@@ -82,7 +88,8 @@ void buildWallCandidateList(const ParticleStore& particles, std::span<const Wall
 
 // Lists the candidates within `gap`, and carries histories and last forces
 // over from `previous`, whose particle new_to_old[i] is now particle i (empty:
-// the same particles in the same order; see buildPairList).
+// the same particles in the same order; see buildPairList). Sets the walls'
+// least clearances.
 void buildWallContactList(const ParticleStore& particles, std::span<const Wall> walls,
                           const WallCandidateList& candidates, double gap, int history_size,
                           std::span<const std::int32_t> new_to_old, const WallContactList& previous,

@@ -116,7 +116,7 @@ struct Snapshot {
   std::vector<std::vector<double>> pair_history, wall_history;
   // What the last step wrote per contact: measurements read it before the next step.
   std::vector<PairResult> pair_results;
-  std::vector<double> wall_contact_results;
+  std::vector<double> wall_contact_results, least_clearance;
   std::vector<double> clock;  // time, dt
   std::uint64_t steps = 0, rebuilds = 0;
 };
@@ -146,6 +146,7 @@ Snapshot snapshot(const System& s) {
   snap.contact_walls.assign(wc.wall.begin(), wc.wall.end());
   snap.candidate_particles.assign(s.wallCandidates().particle.begin(), s.wallCandidates().particle.end());
   snap.candidate_walls.assign(s.wallCandidates().wall.begin(), s.wallCandidates().wall.end());
+  snap.least_clearance.assign(wc.least_clearance.begin(), wc.least_clearance.end());
   for (const auto* column : {&wc.force[0], &wc.force[1], &wc.force[2], &wc.moment[0], &wc.moment[1], &wc.moment[2],
                              &wc.stiffness, &wc.normal_force})
     snap.wall_contact_results.insert(snap.wall_contact_results.end(), column->begin(), column->end());
@@ -180,6 +181,7 @@ void expectSameBits(const Snapshot& a, const Snapshot& b) {
   EXPECT_TRUE(sameBits(a.contact_walls, b.contact_walls)) << "wall contact list";
   EXPECT_TRUE(sameBits(a.candidate_particles, b.candidate_particles) && sameBits(a.candidate_walls, b.candidate_walls))
       << "wall candidates";
+  EXPECT_TRUE(sameBits(a.least_clearance, b.least_clearance)) << "walls' least clearances";
   EXPECT_TRUE(sameBits(a.pair_results, b.pair_results)) << "per-slot pair results";
   EXPECT_TRUE(sameBits(a.wall_contact_results, b.wall_contact_results)) << "per-contact wall results";
   EXPECT_TRUE(sameBits(a.clock, b.clock)) << "time and time step";
@@ -732,6 +734,17 @@ TEST(CheckpointState, InconsistentContentIsRefusedBeforeItChangesTheSystem) {
     System s = buildBox(sandLaw());
     EXPECT_STATE_ERROR(loadFromString(s, bytes),
                        "its travel since the last build or refresh is negative or not finite");
+    EXPECT_EQ(s.stepCount(), 0u);
+  }
+  // A wall's least clearance that would hide its candidates.
+  for (const double bad : {std::numeric_limits<double>::quiet_NaN(), -1e-6}) {
+    std::string bytes = saveToString(buildSmallBox());
+    std::memcpy(bytes.data() + elementsOf(bytes, "wall_contacts.least_clearance") + 3 * sizeof bad, &bad, sizeof bad);
+    resealChecksum(bytes);
+    System s = buildBox(sandLaw());
+    EXPECT_STATE_ERROR(loadFromString(s, bytes),
+                       "checkpoint engine state is inconsistent: wall_contacts.least_clearance holds a value that is "
+                       "negative or not a number");
     EXPECT_EQ(s.stepCount(), 0u);
   }
   // A displacement bound that would switch off the staleness test.

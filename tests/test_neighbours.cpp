@@ -402,10 +402,11 @@ TEST(WallContactLists, HoldEveryTouchingSphereWhileParticlesAndWallsMove) {
 }
 
 // A sphere at rest and a wall closing in: only the wall's travel says when to
-// refresh the contact list. Each step's force is the bits of a run that
+// refresh the contact list, and only once it has come as far as the sphere
+// was (not every half gap). Each step's force is the bits of a run that
 // evaluates every candidate (a gap of the whole skin).
 TEST(WallContactLists, AWallsTravelRefreshesTheList) {
-  auto run = [](double force_gap_fraction, std::uint64_t& refreshes) {
+  auto run = [](double force_gap_fraction, std::uint64_t& refreshes_before_contact, std::uint64_t& refreshes) {
     SystemParams sp;
     sp.skin = 1e-5;
     sp.force_gap_fraction = force_gap_fraction;
@@ -425,19 +426,144 @@ TEST(WallContactLists, AWallsTravelRefreshesTheList) {
       s.step();
       forces.push_back(s.walls()[0].force.z());
       forces.push_back(s.walls()[1].force.z());
+      if (k == 590) refreshes_before_contact = s.refreshCount();  // the lid 50 nm away
     }
     refreshes = s.refreshCount();
     EXPECT_EQ(s.rebuildCount(), 1u) << "the wall should not travel half the skin";
     return forces;
   };
-  std::uint64_t refreshes_full = 0, refreshes = 0;
-  const std::vector<double> full = run(1.0, refreshes_full), near = run(0.05, refreshes);
+  std::uint64_t before_full = 0, refreshes_full = 0, before = 0, refreshes = 0;
+  const std::vector<double> full = run(1.0, before_full, refreshes_full), near = run(0.05, before, refreshes);
   double lid_most = 0.0, floor_most = 0.0;
   for (std::size_t k = 0; k < full.size(); k += 2) lid_most = std::max(lid_most, full[k]);
   for (std::size_t k = 1; k < full.size(); k += 2) floor_most = std::min(floor_most, full[k]);
   EXPECT_GT(lid_most, 0.0) << "the lid should meet the sphere";
   EXPECT_LT(floor_most, 0.0) << "the sphere should meet the floor";
-  EXPECT_GT(refreshes, 5u);
+  EXPECT_EQ(before, 0u) << "the lid's 3 um to the sphere are 12 half gaps, but no sphere was nearer";
+  EXPECT_GT(refreshes, 0u);
+  ASSERT_EQ(full.size(), near.size());
+  EXPECT_EQ(std::memcmp(full.data(), near.data(), full.size() * sizeof(double)), 0);
+}
+
+// A sphere and a wall closing in on each other, each by less than half the
+// gap, but together by more than the sphere was from the wall: the two
+// travels add up. The force is the bits of a run that evaluates every candidate.
+TEST(WallContactLists, ASphereAndAWallClosingTogetherRefreshTheList) {
+  auto run = [](double force_gap_fraction) {
+    SystemParams sp;
+    sp.skin = 1e-5;
+    sp.force_gap_fraction = force_gap_fraction;
+    System s(linearSpringLaw(sandLaw()), sp);
+    const double r = 1e-4, gap = 0.05 * sp.skin;  // the default gap, 0.5 um
+    // In 100 steps the sphere rises 0.45 of the gap and the lid comes down 0.6
+    // of it, from just beyond the gap: they meet in the last few steps.
+    s.addParticle({Eigen::Vector3d::Zero(), r, kDensity, Eigen::Vector3d(0.0, 0.0, 0.1125)});
+    s.addWall(Wall::plane("lid", Eigen::Vector3d(0.0, 0.0, r + 1.02 * gap), -Eigen::Vector3d::UnitZ())
+                  .withMaterial(1e6, 0.475));
+    s.walls()[0].velocity = Eigen::Vector3d(0.0, 0.0, -0.15);
+    s.setTimeStep(2e-8);
+    std::vector<double> forces;
+    for (int k = 0; k < 100; ++k) {
+      s.step();
+      forces.push_back(s.walls()[0].force.z());
+    }
+    return forces;
+  };
+  const std::vector<double> full = run(1.0), near = run(0.05);
+  EXPECT_GT(full.back(), 0.0) << "the sphere and the lid should meet";
+  ASSERT_EQ(full.size(), near.size());
+  EXPECT_EQ(std::memcmp(full.data(), near.data(), full.size() * sizeof(double)), 0);
+}
+
+namespace {
+
+// Spheres flying in an NGI-like device whose walls all move: three rings of
+// one stack, the middle one shearing, the cylinder closing in (radial
+// velocity), the top cap (a disc) descending and sliding in its plane.
+// Particles kept in their order; returns every particle column's bits.
+std::vector<double> runMovingStack(double force_gap_fraction, std::uint64_t& refreshes, std::size_t& wall_touches) {
+  SystemParams sp;
+  sp.skin = 2e-5;
+  sp.local_damping = 0.7;
+  sp.sort_by_cell = false;
+  sp.force_gap_fraction = force_gap_fraction;
+  System s(linearSpringLaw(sandLaw()), sp);
+  const int per_side = 6;
+  const double r = 1e-4, squeeze = -0.02;
+  addSqueezedLattice(s, per_side, r, squeeze, 0.0, 0.5, 21);
+  const double side = latticeSide(per_side, r, squeeze), pitch = side / per_side;
+  const Eigen::Vector3d axis(side / 2, side / 2, 0.0);
+  // The corner columns 4 um from the cylinder: sqrt(2) 2.5 pitches out, plus r.
+  const double R = std::sqrt(2.0) * 2.5 * pitch + r + 4e-6;
+  for (int k = 0; k < 3; ++k) {
+    s.addWall(Wall::cylinder("ring", axis, R, k * side / 3, (k + 1) * side / 3).inStack(0).withMaterial(1e6, 0.475));
+    s.walls().back().radial_velocity = -0.2;
+  }
+  s.walls()[1].velocity = Eigen::Vector3d(0.3, 0.0, 0.0);
+  s.addWall(Wall::plane("cap-", axis, Eigen::Vector3d::UnitZ()).boundedByDisc(R).withMaterial(1e6, 0.475));
+  s.addWall(Wall::plane("cap+", axis + Eigen::Vector3d(0.0, 0.0, side), -Eigen::Vector3d::UnitZ())
+                .boundedByDisc(R)
+                .withMaterial(1e6, 0.475));
+  s.walls().back().velocity = Eigen::Vector3d(0.2, 0.0, -0.5);
+  s.setTimeStep(1e-8);
+  wall_touches = 0;
+  for (int k = 0; k < 3000; ++k) {
+    s.step();
+    for (const Wall& w : s.walls()) wall_touches += static_cast<std::size_t>(w.contact_count);
+  }
+  refreshes = s.refreshCount();
+  std::vector<double> state;
+  for (std::size_t c = 0; c < ParticleStore::kArrayCount; ++c) {
+    const auto& col = s.particles().rawArray(c);
+    state.insert(state.end(), col.begin(), col.end());
+  }
+  return state;
+}
+
+}  // namespace
+
+// Rings of a stack, a sliding disc and a closing cylinder: evaluating only
+// the entries within the gap gives every sphere the bits of evaluating every
+// candidate (a ring's verdict depends on the other rings of its row).
+TEST(WallContactLists, MovingRingsAndCapsGiveTheBitsOfEveryCandidate) {
+  std::uint64_t refreshes_full = 0, refreshes = 0;
+  std::size_t touches_full = 0, touches = 0;
+  const std::vector<double> full = runMovingStack(1.0, refreshes_full, touches_full);
+  const std::vector<double> near = runMovingStack(0.05, refreshes, touches);
+  EXPECT_GT(touches_full, 3000u * 8u) << "the test needs spheres on the walls";
+  EXPECT_GT(refreshes, 10u);
+  EXPECT_EQ(touches, touches_full);
+  ASSERT_EQ(full.size(), near.size());
+  EXPECT_EQ(std::memcmp(full.data(), near.data(), full.size() * sizeof(double)), 0);
+}
+
+// A disc sliding in its plane under a sphere at rest just beyond its rim: no
+// distance closes, only the extent, and the wall's travel still refreshes
+// the list in time. The force is the bits of a run that evaluates every candidate.
+TEST(WallContactLists, ADiscSlidingUnderASphereRefreshesTheList) {
+  auto run = [](double force_gap_fraction) {
+    SystemParams sp;
+    sp.skin = 1e-5;
+    sp.force_gap_fraction = force_gap_fraction;
+    System s(linearSpringLaw(sandLaw()), sp);
+    const double r = 1e-4, gap = 0.05 * sp.skin, disc = 1e-3;
+    // Beyond the rim by three times the gap, and 0.1 um deep were the disc under it.
+    s.addParticle({Eigen::Vector3d(disc + 3.0 * gap, 0.0, r - 1e-7), r, kDensity});
+    s.addWall(Wall::plane("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ())
+                  .boundedByDisc(disc)
+                  .withMaterial(1e6, 0.475));
+    s.walls()[0].velocity = Eigen::Vector3d(0.25, 0.0, 0.0);  // 5 nm a step: under the sphere at step 300
+    s.setTimeStep(2e-8);
+    std::vector<double> forces;
+    for (int k = 0; k < 400; ++k) {
+      s.step();
+      forces.push_back(s.walls()[0].force.z());
+    }
+    return forces;
+  };
+  const std::vector<double> full = run(1.0), near = run(0.05);
+  EXPECT_EQ(full[250], 0.0) << "the sphere should still be beyond the rim";
+  EXPECT_LT(*std::min_element(full.begin(), full.end()), 0.0) << "the disc should have slid under the sphere";
   ASSERT_EQ(full.size(), near.size());
   EXPECT_EQ(std::memcmp(full.data(), near.data(), full.size() * sizeof(double)), 0);
 }
