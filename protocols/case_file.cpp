@@ -477,8 +477,12 @@ void Case::applyDefaults() {
     const bool quote = k.kind == KeyKind::Choice || k.kind == KeyKind::Text ||
                        (k.kind == KeyKind::Quantity &&
                         (k.default_text.find(' ') != std::string_view::npos || k.default_text == "auto"));
-    const std::string literal = quote ? "\"" + std::string(k.default_text) + "\"" : std::string(k.default_text);
-    const toml::table t = toml::parse("v = " + literal);
+    // Appended, not `"..." + std::string(...)`: g++ 12 warns (-Wrestrict, falsely) on that form.
+    std::string line = "v = ";
+    if (quote) line += '"';
+    line += k.default_text;
+    if (quote) line += '"';
+    const toml::table t = toml::parse(line);
     readValue(k, *t.get("v"), "default", values_[path]);
   }
 }

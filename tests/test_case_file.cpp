@@ -10,7 +10,6 @@
 #include <fstream>
 #include <initializer_list>
 #include <map>
-#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -324,8 +323,8 @@ TEST(CaseFile, AStoredCaseWithoutANewerDefaultKeyIsTheSameCase) {
   };
   EXPECT_TRUE(isSameCase(resolved, c));
   EXPECT_TRUE(isSameCase(without("tolerance = \"1 %\""), c));  // consolidation.tolerance, at its default
-  EXPECT_FALSE(isSameCase(without("tolerance = \"1 %\""),
-                          Case::fromText(kTri, "t.toml", {"consolidation.tolerance=2 %"})));
+  EXPECT_FALSE(
+      isSameCase(without("tolerance = \"1 %\""), Case::fromText(kTri, "t.toml", {"consolidation.tolerance=2 %"})));
   EXPECT_FALSE(isSameCase(resolved, Case::fromText(kTri, "t.toml", {"material.friction=0.3"})));
   EXPECT_FALSE(isSameCase(resolved + "[retired]\nkey = 1\n", c));  // a key the table no longer has
   // A step limit or checkpoint interval may change between a run and its resume.
@@ -341,14 +340,13 @@ TEST(CaseFile, PreparationLeavesOutOnlyWhatActsFromTheStartOfShear) {
   // Shear-only keys and the run's name: the same specimen.
   for (const char* same : {"triaxial.axial_strain_rate=0.5 %/s", "loading.record_every=100", "case.name=other",
                            "numerics.max_inertial_number=2e-3", "numerics.shear_time_step=1e-6 s",
-                           "output.snapshot_every=100",
-                           "output.checkpoint_interval=60 s"})
+                           "output.snapshot_every=100", "output.checkpoint_interval=60 s"})
     EXPECT_EQ(preparationKey(Case::fromText(kTri, "t.toml", {same})), key) << same;
   // Anything that acts before: another specimen.
-  for (const char* other : {"case.seed=2", "material.friction=0.3", "consolidation.stress=200 kPa",
-                            "specimen.porosity=0.41", "numerics.time_step=1e-6 s", "consolidation.tolerance=2 %",
-                            "output.snapshot_contacts=false",
-                            "loading.locked_fraction=10 %"})  // cyclic cases lock rotations in their holds
+  for (const char* other :
+       {"case.seed=2", "material.friction=0.3", "consolidation.stress=200 kPa", "specimen.porosity=0.41",
+        "numerics.time_step=1e-6 s", "consolidation.tolerance=2 %", "output.snapshot_contacts=false",
+        "loading.locked_fraction=10 %"})  // cyclic cases lock rotations in their holds
     EXPECT_NE(preparationKey(Case::fromText(kTri, "t.toml", {other})), key) << other;
 }
 
@@ -621,7 +619,11 @@ void writeText(const fs::path& p, const std::string& text) { std::ofstream(p, st
 void expectOneErrorLine(const CliResult& r, std::initializer_list<std::string> parts) {
   EXPECT_NE(r.status, 0);
   EXPECT_EQ(r.out, "");
-  EXPECT_TRUE(std::regex_match(r.err, std::regex("dem: error: [^\n]+\n"))) << "stderr: " << r.err;
+  // "dem: error: ", some text, one newline, at the end (no std::regex: g++ 12 warns inside it).
+  const std::string head = "dem: error: ";
+  const bool one_line = r.err.size() > head.size() + 1 && r.err.compare(0, head.size(), head) == 0 &&
+                        r.err.find('\n') == r.err.size() - 1;
+  EXPECT_TRUE(one_line) << "stderr: " << r.err;
   for (const std::string& p : parts) EXPECT_NE(r.err.find(p), std::string::npos) << "'" << p << "' not in: " << r.err;
 }
 
