@@ -725,49 +725,31 @@ TEST(CheckpointState, InconsistentContentIsRefusedBeforeItChangesTheSystem) {
                                                         ") is not above the one before it");
     EXPECT_EQ(s.stepCount(), 0u);
   }
+  // One double of a block (its element k) replaced: refused with `message`, the system untouched.
+  const auto expect_double_refused = [](const std::string& block, std::size_t k, double value,
+                                        const std::string& message) {
+    std::string bytes = saveToString(buildSmallBox());
+    std::memcpy(bytes.data() + elementsOf(bytes, block) + k * sizeof value, &value, sizeof value);
+    resealChecksum(bytes);
+    System s = buildBox(sandLaw());
+    EXPECT_STATE_ERROR(loadFromString(s, bytes), message);
+    EXPECT_EQ(s.stepCount(), 0u);
+  };
+  const double nan = std::numeric_limits<double>::quiet_NaN();
   // A wall's travel that would switch off the staleness test.
-  for (const std::string block : {"walls[2].travel_since_build", "walls[2].travel_since_refresh"}) {
-    std::string bytes = saveToString(buildSmallBox());
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    std::memcpy(bytes.data() + elementsOf(bytes, block), &nan, sizeof nan);
-    resealChecksum(bytes);
-    System s = buildBox(sandLaw());
-    EXPECT_STATE_ERROR(loadFromString(s, bytes),
-                       "its travel since the last build or refresh is negative or not finite");
-    EXPECT_EQ(s.stepCount(), 0u);
-  }
+  for (const std::string block : {"walls[2].travel_since_build", "walls[2].travel_since_refresh"})
+    expect_double_refused(block, 0, nan, "its travel since the last build or refresh is negative or not finite");
   // A wall's least clearance that would hide its candidates.
-  for (const double bad : {std::numeric_limits<double>::quiet_NaN(), -1e-6}) {
-    std::string bytes = saveToString(buildSmallBox());
-    std::memcpy(bytes.data() + elementsOf(bytes, "wall_contacts.least_clearance") + 3 * sizeof bad, &bad, sizeof bad);
-    resealChecksum(bytes);
-    System s = buildBox(sandLaw());
-    EXPECT_STATE_ERROR(loadFromString(s, bytes),
-                       "checkpoint engine state is inconsistent: wall_contacts.least_clearance holds a value that is "
-                       "negative or not a number");
-    EXPECT_EQ(s.stepCount(), 0u);
-  }
+  for (const double bad : {nan, -1e-6})
+    expect_double_refused("wall_contacts.least_clearance", 3, bad,
+                          "checkpoint engine state is inconsistent: wall_contacts.least_clearance holds a value "
+                          "that is negative or not a number");
   // A displacement bound that would switch off the staleness test.
-  for (const std::string block : {"neighbours.travel_before_refresh", "neighbours.max_displacement2"}) {
-    std::string bytes = saveToString(buildSmallBox());
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    std::memcpy(bytes.data() + elementsOf(bytes, block), &nan, sizeof nan);
-    resealChecksum(bytes);
-    System s = buildBox(sandLaw());
-    EXPECT_STATE_ERROR(loadFromString(s, bytes), "neighbour displacement bounds are negative or not finite");
-    EXPECT_EQ(s.stepCount(), 0u);
-  }
-  // The step's gravity apart from the parameters' (the measurements read those).
-  {
-    std::string bytes = saveToString(buildSmallBox());
-    const double sideways = 1.0;  // m/s^2
-    std::memcpy(bytes.data() + elementsOf(bytes, "motion.gravity"), &sideways, sizeof sideways);
-    resealChecksum(bytes);
-    System s = buildBox(sandLaw());
-    EXPECT_STATE_ERROR(loadFromString(s, bytes),
-                       "motion.gravity and motion.local_damping differ from params.gravity and params.local_damping");
-    EXPECT_EQ(s.stepCount(), 0u);
-  }
+  for (const std::string block : {"neighbours.travel_before_refresh", "neighbours.max_displacement2"})
+    expect_double_refused(block, 0, nan, "neighbour displacement bounds are negative or not finite");
+  // The step's gravity apart from the parameters' (the measurements read those): 1 m/s^2 sideways.
+  expect_double_refused("motion.gravity", 0, 1.0,
+                        "motion.gravity and motion.local_damping differ from params.gravity and params.local_damping");
   // A force-list offset that is not finite, or larger than the travel since
   // the cell search saved with it (here set to zero: no offset may be nonzero).
   for (const bool zero_travel : {false, true}) {

@@ -169,6 +169,16 @@ TEST(NeighbourSearch, RefreshesTheForceListEveryHalfGapAndSearchesEveryHalfSkin)
 
 namespace {
 
+// Every particle column, one after another: the bits two runs must share.
+std::vector<double> particleColumns(const System& s) {
+  std::vector<double> state;
+  for (std::size_t c = 0; c < ParticleStore::kArrayCount; ++c) {
+    const auto& col = s.particles().rawArray(c);
+    state.insert(state.end(), col.begin(), col.end());
+  }
+  return state;
+}
+
 // The busy packing of the determinism test, with the particles kept in their
 // order (no sort at the cell search), so that the gather order of every
 // particle is the same whenever the lists are rebuilt.
@@ -187,12 +197,7 @@ std::vector<double> runPackingWithForceGap(double force_gap_fraction, std::uint6
   s.setTimeStep(1e-8);
   s.run(2000);
   refreshes = s.refreshCount();
-  std::vector<double> state;
-  for (std::size_t c = 0; c < ParticleStore::kArrayCount; ++c) {
-    const auto& col = s.particles().rawArray(c);
-    state.insert(state.end(), col.begin(), col.end());
-  }
-  return state;
+  return particleColumns(s);
 }
 
 }  // namespace
@@ -512,12 +517,7 @@ std::vector<double> runMovingStack(double force_gap_fraction, std::uint64_t& ref
     for (const Wall& w : s.walls()) wall_touches += static_cast<std::size_t>(w.contact_count);
   }
   refreshes = s.refreshCount();
-  std::vector<double> state;
-  for (std::size_t c = 0; c < ParticleStore::kArrayCount; ++c) {
-    const auto& col = s.particles().rawArray(c);
-    state.insert(state.end(), col.begin(), col.end());
-  }
-  return state;
+  return particleColumns(s);
 }
 
 }  // namespace
