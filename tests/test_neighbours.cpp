@@ -169,6 +169,18 @@ TEST(NeighbourSearch, RefreshesTheForceListEveryHalfGapAndSearchesEveryHalfSkin)
 
 namespace {
 
+// A packing's system, its particles kept in their order (no sort at the cell
+// search), so that the gather order of every particle is the same whenever
+// the lists are rebuilt: a 20 um skin, local damping 0.7.
+System unsortedPackingSystem(double force_gap_fraction) {
+  SystemParams sp;
+  sp.skin = 2e-5;
+  sp.local_damping = 0.7;
+  sp.sort_by_cell = false;
+  sp.force_gap_fraction = force_gap_fraction;
+  return System(linearSpringLaw(sandLaw()), sp);
+}
+
 // Every particle column, one after another: the bits two runs must share.
 std::vector<double> particleColumns(const System& s) {
   std::vector<double> state;
@@ -183,12 +195,7 @@ std::vector<double> particleColumns(const System& s) {
 // order (no sort at the cell search), so that the gather order of every
 // particle is the same whenever the lists are rebuilt.
 std::vector<double> runPackingWithForceGap(double force_gap_fraction, std::uint64_t& refreshes) {
-  SystemParams sp;
-  sp.skin = 2e-5;
-  sp.local_damping = 0.7;
-  sp.sort_by_cell = false;
-  sp.force_gap_fraction = force_gap_fraction;
-  System s(linearSpringLaw(sandLaw()), sp);
+  System s = unsortedPackingSystem(force_gap_fraction);
   const int per_side = 12;
   const double r = 1e-4, squeeze = 0.002;
   addSqueezedLattice(s, per_side, r, squeeze, 0.002, 0.5, 99);
@@ -308,6 +315,30 @@ TEST(NeighbourSearch, ARefreshBetweenStepsKeepsTheLastForces) {
 
 namespace {
 
+// A system for a sphere or two against walls: a 10 um skin.
+constexpr double kFewSpheresSkin = 1e-5;
+System fewSpheresSystem(double force_gap_fraction) {
+  SystemParams sp;
+  sp.skin = kFewSpheresSkin;
+  sp.force_gap_fraction = force_gap_fraction;
+  return System(linearSpringLaw(sandLaw()), sp);
+}
+
+// The force on wall 0 along z (N) after each of `steps` steps.
+std::vector<double> firstWallForceZ(System& s, int steps) {
+  std::vector<double> forces;
+  for (int k = 0; k < steps; ++k) {
+    s.step();
+    forces.push_back(s.walls()[0].force.z());
+  }
+  return forces;
+}
+
+void expectSameBits(const std::vector<double>& a, const std::vector<double>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  EXPECT_EQ(std::memcmp(a.data(), b.data(), a.size() * sizeof(double)), 0);
+}
+
 using IdWall = std::pair<std::int64_t, std::int32_t>;
 
 // (id, wall) of every sphere whose surface is within `reach` of a wall's.
@@ -412,10 +443,7 @@ TEST(WallContactLists, HoldEveryTouchingSphereWhileParticlesAndWallsMove) {
 // evaluates every candidate (a gap of the whole skin).
 TEST(WallContactLists, AWallsTravelRefreshesTheList) {
   auto run = [](double force_gap_fraction, std::uint64_t& refreshes_before_contact, std::uint64_t& refreshes) {
-    SystemParams sp;
-    sp.skin = 1e-5;
-    sp.force_gap_fraction = force_gap_fraction;
-    System s(linearSpringLaw(sandLaw()), sp);
+    System s = fewSpheresSystem(force_gap_fraction);
     const double r = 1e-4;
     s.addParticle({Eigen::Vector3d::Zero(), r, kDensity});
     // 3 um away, well within half the skin: no cell search before contact.
@@ -446,8 +474,7 @@ TEST(WallContactLists, AWallsTravelRefreshesTheList) {
   EXPECT_LT(floor_most, 0.0) << "the sphere should meet the floor";
   EXPECT_EQ(before, 0u) << "the lid's 3 um to the sphere are 12 half gaps, but no sphere was nearer";
   EXPECT_GT(refreshes, 0u);
-  ASSERT_EQ(full.size(), near.size());
-  EXPECT_EQ(std::memcmp(full.data(), near.data(), full.size() * sizeof(double)), 0);
+  expectSameBits(full, near);
 }
 
 // A sphere and a wall closing in on each other, each by less than half the
@@ -455,11 +482,8 @@ TEST(WallContactLists, AWallsTravelRefreshesTheList) {
 // travels add up. The force is the bits of a run that evaluates every candidate.
 TEST(WallContactLists, ASphereAndAWallClosingTogetherRefreshTheList) {
   auto run = [](double force_gap_fraction) {
-    SystemParams sp;
-    sp.skin = 1e-5;
-    sp.force_gap_fraction = force_gap_fraction;
-    System s(linearSpringLaw(sandLaw()), sp);
-    const double r = 1e-4, gap = 0.05 * sp.skin;  // the default gap, 0.5 um
+    System s = fewSpheresSystem(force_gap_fraction);
+    const double r = 1e-4, gap = 0.05 * kFewSpheresSkin;  // the default gap, 0.5 um
     // In 100 steps the sphere rises 0.45 of the gap and the lid comes down 0.6
     // of it, from just beyond the gap: they meet in the last few steps.
     s.addParticle({Eigen::Vector3d::Zero(), r, kDensity, Eigen::Vector3d(0.0, 0.0, 0.1125)});
@@ -467,17 +491,11 @@ TEST(WallContactLists, ASphereAndAWallClosingTogetherRefreshTheList) {
                   .withMaterial(1e6, 0.475));
     s.walls()[0].velocity = Eigen::Vector3d(0.0, 0.0, -0.15);
     s.setTimeStep(2e-8);
-    std::vector<double> forces;
-    for (int k = 0; k < 100; ++k) {
-      s.step();
-      forces.push_back(s.walls()[0].force.z());
-    }
-    return forces;
+    return firstWallForceZ(s, 100);
   };
   const std::vector<double> full = run(1.0), near = run(0.05);
   EXPECT_GT(full.back(), 0.0) << "the sphere and the lid should meet";
-  ASSERT_EQ(full.size(), near.size());
-  EXPECT_EQ(std::memcmp(full.data(), near.data(), full.size() * sizeof(double)), 0);
+  expectSameBits(full, near);
 }
 
 namespace {
@@ -487,12 +505,7 @@ namespace {
 // velocity), the top cap (a disc) descending and sliding in its plane.
 // Particles kept in their order; returns every particle column's bits.
 std::vector<double> runMovingStack(double force_gap_fraction, std::uint64_t& refreshes, std::size_t& wall_touches) {
-  SystemParams sp;
-  sp.skin = 2e-5;
-  sp.local_damping = 0.7;
-  sp.sort_by_cell = false;
-  sp.force_gap_fraction = force_gap_fraction;
-  System s(linearSpringLaw(sandLaw()), sp);
+  System s = unsortedPackingSystem(force_gap_fraction);
   const int per_side = 6;
   const double r = 1e-4, squeeze = -0.02;
   addSqueezedLattice(s, per_side, r, squeeze, 0.0, 0.5, 21);
@@ -533,8 +546,7 @@ TEST(WallContactLists, MovingRingsAndCapsGiveTheBitsOfEveryCandidate) {
   EXPECT_GT(touches_full, 3000u * 8u) << "the test needs spheres on the walls";
   EXPECT_GT(refreshes, 10u);
   EXPECT_EQ(touches, touches_full);
-  ASSERT_EQ(full.size(), near.size());
-  EXPECT_EQ(std::memcmp(full.data(), near.data(), full.size() * sizeof(double)), 0);
+  expectSameBits(full, near);
 }
 
 // A disc sliding in its plane under a sphere at rest just beyond its rim: no
@@ -542,11 +554,8 @@ TEST(WallContactLists, MovingRingsAndCapsGiveTheBitsOfEveryCandidate) {
 // the list in time. The force is the bits of a run that evaluates every candidate.
 TEST(WallContactLists, ADiscSlidingUnderASphereRefreshesTheList) {
   auto run = [](double force_gap_fraction) {
-    SystemParams sp;
-    sp.skin = 1e-5;
-    sp.force_gap_fraction = force_gap_fraction;
-    System s(linearSpringLaw(sandLaw()), sp);
-    const double r = 1e-4, gap = 0.05 * sp.skin, disc = 1e-3;
+    System s = fewSpheresSystem(force_gap_fraction);
+    const double r = 1e-4, gap = 0.05 * kFewSpheresSkin, disc = 1e-3;
     // Beyond the rim by three times the gap, and 0.1 um deep were the disc under it.
     s.addParticle({Eigen::Vector3d(disc + 3.0 * gap, 0.0, r - 1e-7), r, kDensity});
     s.addWall(Wall::plane("floor", Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ())
@@ -554,16 +563,10 @@ TEST(WallContactLists, ADiscSlidingUnderASphereRefreshesTheList) {
                   .withMaterial(1e6, 0.475));
     s.walls()[0].velocity = Eigen::Vector3d(0.25, 0.0, 0.0);  // 5 nm a step: under the sphere at step 300
     s.setTimeStep(2e-8);
-    std::vector<double> forces;
-    for (int k = 0; k < 400; ++k) {
-      s.step();
-      forces.push_back(s.walls()[0].force.z());
-    }
-    return forces;
+    return firstWallForceZ(s, 400);
   };
   const std::vector<double> full = run(1.0), near = run(0.05);
   EXPECT_EQ(full[250], 0.0) << "the sphere should still be beyond the rim";
   EXPECT_LT(*std::min_element(full.begin(), full.end()), 0.0) << "the disc should have slid under the sphere";
-  ASSERT_EQ(full.size(), near.size());
-  EXPECT_EQ(std::memcmp(full.data(), near.data(), full.size() * sizeof(double)), 0);
+  expectSameBits(full, near);
 }
