@@ -325,9 +325,9 @@ void checkRowsAscend(const std::string& what, const AlignedVector<std::int32_t>&
     }
 }
 
-// Wall candidates as buildWallCandidateList lists them: as many walls as
-// particles, each (particle, wall) above the one before; particles are rows of
-// the wall contact list, which is refreshed from them.
+// Wall candidates as buildWallCandidateList lists them: a wall index for each
+// particle index, each (particle, wall) above the one before; the particles
+// are rows of the wall contact list, which is refreshed from them.
 void checkWallCandidates(const WallCandidateList& candidates, std::size_t rows, std::size_t walls) {
   checkSize("wall_candidates.wall", candidates.wall.size(), candidates.particle.size());
   checkRange("wall_candidates.particle", candidates.particle, 0, static_cast<std::int64_t>(rows));

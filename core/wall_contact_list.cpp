@@ -13,13 +13,12 @@ bool withinReach(const ParticleStore& p, const Wall& wall, std::size_t i, double
   return gap.applies && gap.distance < r + reach;
 }
 
-// How far sphere i and the wall must move towards each other before they can
-// touch, for a sphere not within `reach`: its surface's distance from the
-// wall, or `reach` where the sphere lies beyond the wall's extent (the extent
-// tests move no faster than the sphere and the wall).
-double clearanceBeyond(const ParticleStore& p, const Wall& wall, std::size_t i, double reach) {
-  const double r = p.radius()[i];
-  const WallGap gap = wallGap(wall, p.position(i), r, reach);
+// How far a sphere of radius r not within `reach` of the wall (its gap for
+// that reach) and the wall must move towards each other before they can
+// touch: its surface's distance from the wall, or `reach` where the sphere
+// lies beyond the wall's extent (the extent tests move no faster than the
+// sphere and the wall).
+double clearanceBeyond(const WallGap& gap, double r, double reach) {
   return gap.applies ? std::max(reach, gap.distance - r) : reach;
 }
 }  // namespace
@@ -65,8 +64,10 @@ void buildWallContactList(const ParticleStore& particles, std::span<const Wall> 
     const std::size_t c = static_cast<std::size_t>(k);
     const Wall& wall = walls[static_cast<std::size_t>(candidates.wall[c])];
     const std::size_t i = static_cast<std::size_t>(candidates.particle[c]);
-    is_close[c] = withinReach(particles, wall, i, gap);
-    if (!is_close[c]) clearance[c] = clearanceBeyond(particles, wall, i, gap);
+    const double r = particles.radius()[i];
+    const WallGap g = wallGap(wall, particles.position(i), r, gap);
+    is_close[c] = g.applies && g.distance < r + gap;  // withinReach, with the gap kept
+    if (!is_close[c]) clearance[c] = clearanceBeyond(g, r, gap);
   }
   out.least_clearance.assign(walls.size(), std::numeric_limits<double>::infinity());
   for (std::size_t c = 0; c < candidate_count; ++c) {

@@ -6,7 +6,7 @@
 // particle i, wall[row_start[i] .. row_start[i+1]). Each entry keeps its own
 // history; the particle pass writes what the contact did so the walls' totals
 // can be summed in a fixed order. Only contact-list entries are evaluated: in
-// the NGI device a third of the candidates are farther than the gap.
+// the NGI device 29 % of the candidates are farther than the gap.
 #pragma once
 
 #include <cstdint>
