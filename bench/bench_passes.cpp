@@ -72,8 +72,10 @@ void particlePassBenchmark(benchmark::State& state, const Packing& packing, std:
   const double loop_s = std::visit(
       [&](const auto& law) {
         return timedLoop(state, [&] {
-          const double d2 = updateParticles(law, motion, system.walls(), system.pairs(), wall_contacts, built_at, p);
-          benchmark::DoNotOptimize(d2);
+          // Measuring the displacement, as a step does when it may near the lists' limits.
+          const PassDisplacement d =
+              updateParticles(law, motion, system.walls(), system.pairs(), wall_contacts, built_at, p, true);
+          benchmark::DoNotOptimize(d);
         });
       },
       system.law());

@@ -6,6 +6,7 @@
 #include <utility>
 #include <vector>
 
+#include "displacement_watch.h"
 #include "handed_results.h"
 #include "parallel.h"
 
@@ -58,7 +59,7 @@ class HandOverChoice {
 // each thread's runs of rows that reach a later thread's particles, and its
 // handed results (handed_results.h), both kept while the force list and the
 // thread's range stay; each thread's signs that it has found its handed slots
-// and handed over its results this call; each thread's largest displacement.
+// and handed over its results this call; how far each thread's particles moved.
 struct FusedLoop {
   struct Reaching {
     std::uint64_t list_serial = 0;                          // PairList::serial the runs were found in (0: none)
@@ -70,11 +71,11 @@ struct FusedLoop {
   };
   BlockSplit split;
   HandOverChoice hand_over;
-  std::vector<Reaching> reaching;     // [thread]
-  std::vector<HandedResults> handed;  // [thread]: the copies of earlier threads' slots it gathers
-  std::vector<Done> found;            // [thread]: the call for which its handed slots are found
-  std::vector<Done> done;             // [thread]: the call whose reaching rows it has computed and handed over
-  std::vector<double> max_d2;         // [thread], m^2
+  std::vector<Reaching> reaching;        // [thread]
+  std::vector<HandedResults> handed;     // [thread]: the copies of earlier threads' slots it gathers
+  std::vector<Done> found;               // [thread]: the call for which its handed slots are found
+  std::vector<Done> done;                // [thread]: the call whose reaching rows it has computed and handed over
+  std::vector<PassDisplacement> travel;  // [thread]
   std::uint64_t calls = 0;
 
   void prepare(int threads) {
@@ -84,7 +85,7 @@ struct FusedLoop {
     if (handed.size() < count) handed.resize(count);
     if (found.size() < count) found.resize(count);
     if (done.size() < count) done.resize(count);
-    max_d2.assign(count, 0.0);
+    travel.assign(count, PassDisplacement{});
   }
 };
 

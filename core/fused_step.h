@@ -74,13 +74,15 @@ inline void findReachingRows(const std::int32_t* row, const std::int32_t* second
 // whose lines cost more than reading the slots where they lie.
 inline constexpr std::size_t kHandedResultsUpToParticles = 65536;
 
-// One step's forces and motion; returns the largest squared displacement since
-// the last build, m^2.
+// One step's forces and motion; returns how far the particles moved
+// (PassDisplacement; the displacement since the force list's refresh only
+// when `measure_displacement`).
 template <class Law>
-double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wall> walls, PairList& pairs,
-                 WallContactList& wall_contacts, const BuildPositions& built_at, ParticleStore& p, FusedLoop& loop) {
+PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span<const Wall> walls, PairList& pairs,
+                           WallContactList& wall_contacts, const BuildPositions& built_at, ParticleStore& p,
+                           FusedLoop& loop, bool measure_displacement = true) {
   const auto pv = detail::pairKernelView<Law::kHistorySize>(p, pairs);
-  const detail::ParticleKernelView v = detail::particleKernelView(pairs, built_at, p);
+  const detail::ParticleKernelView v = detail::particleKernelView(pairs, built_at, p, measure_displacement);
   const std::int32_t* row = pairs.row_start.data();
   const std::int32_t* second = pairs.second.data();
   const std::size_t n = p.size();
@@ -157,7 +159,7 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
     const PairResult* handed_next = handed.result.data();
     if (hand_over && t > 0) own_view.slots.handed_below = handed.below, own_view.slots.handed_next = &handed_next;
     bool may_move = t == 0;
-    double max_d2 = 0.0;
+    PassDisplacement travel;
     auto next_early = early.begin();
     std::size_t pairs_next = first_block, move_next = first_block;
     while (move_next < last_block) {
@@ -176,7 +178,7 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
         ++pairs_next;
       } else if (may_move) {
         const std::size_t begin = move_next * kBlockSize, end = std::min(n, begin + kBlockSize);
-        max_d2 = std::max(max_d2, detail::particleBlock(law, motion, walls, wall_contacts, own_view, begin, end));
+        travel = travel.larger(detail::particleBlock(law, motion, walls, wall_contacts, own_view, begin, end));
         ++move_next;
       } else {
         const double wait_start = omp_get_wtime();
@@ -187,7 +189,7 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
     }
     // A thread that gathered copies used every one of them.
     assert(!hand_over || t == 0 || handed_next == handed.result.data() + handed.result.size());
-    loop.max_d2[static_cast<std::size_t>(t)] = max_d2;
+    loop.travel[static_cast<std::size_t>(t)] = travel;
     // The split learns from each thread's own work, not from its waits.
     if (team == threads) {
       loop.split.record(t, omp_get_wtime() - start - waited);
@@ -199,7 +201,9 @@ double fusedStep(const Law& law, const MotionParams& motion, std::span<const Wal
     loop.split.rebalance(threads, blocks);
     if (may_hand_over) loop.hand_over.record(call, omp_get_wtime() - call_start);
   }
-  return *std::max_element(loop.max_d2.begin(), loop.max_d2.end());
+  PassDisplacement travel;
+  for (const PassDisplacement& d : loop.travel) travel = travel.larger(d);
+  return travel;
 }
 
 }  // namespace dem

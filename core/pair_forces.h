@@ -260,7 +260,8 @@ void pairBlock(const Law law, const PairKernelView<Law::kHistorySize> v, double 
 
 // `loop`, when given, splits the slots between the threads as it learnt from its last runs.
 template <class Law>
-void computePairForces(const Law& law, const ParticleStore& p, PairList& list, double dt, SteadyLoop* loop = nullptr) {
+void computePairForces(const Law& law, const ParticleStore& p, PairList& list, double dt,
+                       SteadyLoop<>* loop = nullptr) {
   const auto v = detail::pairKernelView<Law::kHistorySize>(p, list);
   // Each block gets its own copy of the law: its parameters are then
   // provably unchanged by the slot writes, and its branches hoist.

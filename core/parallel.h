@@ -89,9 +89,10 @@ class BlockSplit {
 
 // A loop the step runs every time: its split between the threads, and room
 // for its partial results.
+template <class Partial = double>
 struct SteadyLoop {
   BlockSplit split;
-  std::vector<double> partial;
+  std::vector<Partial> partial;
 };
 
 // Calls body(begin, end) for every block of [0, n), in parallel.

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "contact_law.h"
+#include "displacement_watch.h"
 #include "integrator.h"
 #include "pair_list.h"
 #include "parallel.h"
@@ -53,9 +54,19 @@ struct ParticleKernelView {
   const float *ox, *oy, *oz;
   const std::uint32_t* flags;
   SlotView slots;
-  std::size_t count;         // particles
-  bool segmented_slot_sums;  // sum the slots with sumSlotsOfBlock, not row by row (rowsOrSegments)
+  std::size_t count;          // particles
+  bool segmented_slot_sums;   // sum the slots with sumSlotsOfBlock, not row by row (rowsOrSegments)
+  bool measure_displacement;  // PassDisplacement::since_refresh2 wanted (sx..oz read)
 };
+
+// Particle i's squared displacement since the force list's refresh, m^2:
+// the pass and System::measureDisplacement2 share this one expression, so
+// that both give the same bits.
+inline double displacementSinceRefresh2(const ParticleKernelView& v, std::size_t i) {
+  const double* x = v.pos + kRecordWidth * i;
+  const double dx = (x[0] - v.sx[i]) - v.ox[i], dy = (x[1] - v.sy[i]) - v.oy[i], dz = (x[2] - v.sz[i]) - v.oz[i];
+  return dx * dx + dy * dy + dz * dz;
+}
 
 // Particles per thread up to which the gather sums slots row by row. The rows
 // have 0 to 6 slots, and their loop exits are random, but the same at every
@@ -158,17 +169,18 @@ inline Record stepVelocity(Record u, Record f, double step_over_mass, double alp
 }
 
 // Advances the particles of [begin, end), one chunk (at most kChunkSize), by
-// one step from their gathered force and torque; returns their largest
+// one step from their gathered force and torque; returns a bound of the
+// largest squared distance they moved, and with kMeasure their largest
 // squared displacement since the force list was built (BuildPositions).
 // Branch-free (flags become selects), a whole record at a time.
-inline double advanceParticles(const MotionParams& motion, const ParticleKernelView& v, const BlockForces& f,
-                               std::size_t begin, std::size_t end) {
-  const double *sx = v.sx, *sy = v.sy, *sz = v.sz;
-  const float *ox = v.ox, *oy = v.oy, *oz = v.oz;
+template <bool kMeasure>
+PassDisplacement advanceChunk(const MotionParams& motion, const ParticleKernelView& v, const BlockForces& f,
+                              std::size_t begin, std::size_t end) {
   const std::uint32_t* flags = v.flags;
   const double dt = motion.dt, alpha = motion.local_damping;
 
-  double max_d2 = 0.0;
+  double max_d2 = 0.0, max_step2 = 0.0;
+  Record largest_moved2 = {0.0, 0.0, 0.0, 0.0};
   for (std::size_t i = begin; i < end; ++i) {
     const std::size_t m = i - begin;
     double* x = v.pos + kRecordWidth * i;
@@ -185,23 +197,39 @@ inline double advanceParticles(const MotionParams& motion, const ParticleKernelV
           stepVelocity(loadRecord(u), loadRecord(f.force + kRecordWidth * m), u[3] * dt, alpha, moves);
       const Record spin = stepVelocity(loadRecord(w), loadRecord(f.torque + kRecordWidth * m), w[3] * dt, alpha, spins);
       const Record old_position = loadRecord(x);
+      const Record position = select(kVectorLanes, old_position + velocity * dt, old_position);  // the radius stays
       storeRecord(u, velocity);
       storeRecord(w, spin);
-      storeRecord(x, select(kVectorLanes, old_position + velocity * dt, old_position));  // the radius stays
+      storeRecord(x, position);
+      // Lane by lane: the sum of the largest squares bounds each particle's
+      // squared move, with no horizontal sum per particle.
+      const Record moved = position - old_position;  // the fourth lane 0
+      const Record moved2 = moved * moved;
+      largest_moved2 = largest_moved2 > moved2 ? largest_moved2 : moved2;
     } else {
       // The same arithmetic, one component at a time.
       const double im = u[3] * dt, ii = w[3] * dt;
       const double *fr = f.force + kRecordWidth * m, *tr = f.torque + kRecordWidth * m;
+      double step2 = 0.0;
       for (int c = 0; c < 3; ++c) {
+        const double was = x[c];
         u[c] = moves ? u[c] + locallyDamped(fr[c], u[c], alpha) * im : 0.0;
         x[c] += u[c] * dt;
         w[c] = spins ? w[c] + locallyDamped(tr[c], w[c], alpha) * ii : 0.0;
+        step2 += (x[c] - was) * (x[c] - was);
       }
+      max_step2 = std::max(max_step2, step2);
     }
-    const double dx = (x[0] - sx[i]) - ox[i], dy = (x[1] - sy[i]) - oy[i], dz = (x[2] - sz[i]) - oz[i];
-    max_d2 = std::max(max_d2, dx * dx + dy * dy + dz * dz);
+    if constexpr (kMeasure) max_d2 = std::max(max_d2, displacementSinceRefresh2(v, i));
   }
-  return max_d2;
+  if constexpr (kRecordInOneRegister) max_step2 = largest_moved2[0] + largest_moved2[1] + largest_moved2[2];
+  return {max_d2, max_step2};
+}
+
+inline PassDisplacement advanceParticles(const MotionParams& motion, const ParticleKernelView& v, const BlockForces& f,
+                                         std::size_t begin, std::size_t end) {
+  return v.measure_displacement ? advanceChunk<true>(motion, v, f, begin, end)
+                                : advanceChunk<false>(motion, v, f, begin, end);
 }
 
 // Asks for the partner slots of particles [begin, end) ahead of their gather:
@@ -220,23 +248,25 @@ inline void prefetchPartnerSlots(const SlotView& v, std::size_t begin, std::size
 // returns its largest squared displacement since the build, and writes its
 // wall totals (wc.block_totals, sized by prepareBlockTotals).
 template <class Law>
-double particleBlock(const Law& law, const MotionParams motion, std::span<const Wall> walls, WallContactList& wc,
-                     const ParticleKernelView v, std::size_t begin, std::size_t end) {
+PassDisplacement particleBlock(const Law& law, const MotionParams motion, std::span<const Wall> walls,
+                               WallContactList& wc, const ParticleKernelView v, std::size_t begin, std::size_t end) {
   BlockForces forces;
   WallTotals* wall_totals = wc.block_totals.data() + begin / kBlockSize * walls.size();
   std::fill(wall_totals, wall_totals + walls.size(), WallTotals{});
-  double max_d2 = 0.0;
+  PassDisplacement travel;
   for (std::size_t b = begin; b < end; b += kChunkSize) {
     const std::size_t e = std::min(end, b + kChunkSize);
     prefetchPartnerSlots(v.slots, e, std::min(v.count, e + kChunkSize));
     gatherForces(law, motion, walls, wc, v, b, e, forces, wall_totals);
-    max_d2 = std::max(max_d2, advanceParticles(motion, v, forces, b, e));
+    travel = travel.larger(advanceParticles(motion, v, forces, b, e));
   }
-  return max_d2;
+  return travel;
 }
 
-inline ParticleKernelView particleKernelView(const PairList& pairs, const BuildPositions& built_at, ParticleStore& p) {
+inline ParticleKernelView particleKernelView(const PairList& pairs, const BuildPositions& built_at, ParticleStore& p,
+                                             bool measure_displacement) {
   ParticleKernelView v{};
+  v.measure_displacement = measure_displacement;
   v.pos = p.positionRecords(), v.vel = p.velocityRecords(), v.spin = p.spinRecords();
   v.mass = p.mass();
   v.sx = built_at.search[0].data(), v.sy = built_at.search[1].data(), v.sz = built_at.search[2].data();
@@ -251,21 +281,23 @@ inline ParticleKernelView particleKernelView(const PairList& pairs, const BuildP
 
 }  // namespace detail
 
-// Returns the largest squared displacement since the last build, m^2.
+// Returns how far the particles moved (PassDisplacement; the displacement
+// since the force list's refresh only when `measure_displacement`).
 // `loop`, when given, splits the particles between the threads as it learnt
 // from its last runs.
 template <class Law>
-double updateParticles(const Law& law, const MotionParams& motion, std::span<const Wall> walls, const PairList& pairs,
-                       WallContactList& wall_contacts, const BuildPositions& built_at, ParticleStore& p,
-                       SteadyLoop* loop = nullptr) {
-  const detail::ParticleKernelView v = detail::particleKernelView(pairs, built_at, p);
+PassDisplacement updateParticles(const Law& law, const MotionParams& motion, std::span<const Wall> walls,
+                                 const PairList& pairs, WallContactList& wall_contacts, const BuildPositions& built_at,
+                                 ParticleStore& p, bool measure_displacement = true,
+                                 SteadyLoop<PassDisplacement>* loop = nullptr) {
+  const detail::ParticleKernelView v = detail::particleKernelView(pairs, built_at, p, measure_displacement);
   wall_contacts.prepareBlockTotals(blockCount(p.size()), walls.size());
   const auto block = [&](std::size_t begin, std::size_t end) {
     return detail::particleBlock(law, motion, walls, wall_contacts, v, begin, end);
   };
-  const auto larger = [](double a, double b) { return std::max(a, b); };
-  if (loop) return reduceBlocks(p.size(), 0.0, loop->split, loop->partial, block, larger);
-  return reduceBlocks(p.size(), 0.0, block, larger);
+  const auto larger = [](const PassDisplacement& a, const PassDisplacement& b) { return a.larger(b); };
+  if (loop) return reduceBlocks(p.size(), PassDisplacement{}, loop->split, loop->partial, block, larger);
+  return reduceBlocks(p.size(), PassDisplacement{}, block, larger);
 }
 
 }  // namespace dem

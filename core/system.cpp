@@ -99,12 +99,12 @@ double System::maxRadius() const {
 
 // The candidates (and the wall contacts, built with the same skin) hold while
 // no particle can have moved half the skin since the cell search.
-bool System::neighboursStale() const {
+bool System::neighboursStale(double displacement2) const {
   if (rebuild_requested_) return true;
   const double half_skin = 0.5 * params_.skin;
   // Less the rounding of the single-precision offsets behind max_displacement2_.
   const double particle_bound = half_skin - BuildPositions::kOffsetRounding * params_.skin;
-  if (travel_before_refresh_ + std::sqrt(max_displacement2_) > particle_bound) return true;
+  if (travel_before_refresh_ + std::sqrt(displacement2) > particle_bound) return true;
   for (const Wall& w : walls_)
     if (w.travel_since_build > half_skin) return true;
   return false;
@@ -114,25 +114,73 @@ bool System::neighboursStale() const {
 // refresh. The wall contact list holds while no wall has moved, with the
 // farthest particle, as far as its nearest candidate left out was: a wall far
 // from every sphere may race ahead without refreshes (a servo approaching).
-bool System::forceListStale() const {
+// `wall_steps`: as if each wall had gone that many steps further at its velocity.
+bool System::forceListStale(double displacement2, double wall_steps) const {
   const double rounding = BuildPositions::kOffsetRounding * params_.skin;
   // Less the offsets' rounding, so that no particle ever moves more than half the gap unseen.
   const double half_gap = std::max(0.0, 0.5 * forceGap() - rounding);
-  if (max_displacement2_ > half_gap * half_gap) return true;
+  if (displacement2 > half_gap * half_gap) return true;
   const std::vector<double>& least_clearance = wall_contacts_.least_clearance;
   if (least_clearance.size() != walls_.size()) return true;
-  const double particle_travel = std::sqrt(max_displacement2_) + rounding;
-  for (std::size_t w = 0; w < walls_.size(); ++w)
-    if (walls_[w].travel_since_refresh + particle_travel >= least_clearance[w]) return true;
+  const double particle_travel = std::sqrt(displacement2) + rounding;
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
+    const double ahead = wall_steps > 0.0 ? wall_steps * walls_[w].stepTravel(motion_.dt) : 0.0;
+    if (walls_[w].travel_since_refresh + ahead + particle_travel >= least_clearance[w]) return true;
+  }
   return false;
 }
 
 void System::updateNeighbours() {
-  if (neighboursStale()) {
+  // A bound that looks stale is measured first: the displacement itself
+  // decides, so that refreshes and rebuilds fall where measuring every step
+  // puts them (displacement_watch.h). A requested rebuild needs no measure
+  // (and the build positions may no longer match the particles).
+  if (!rebuild_requested_ && !displacement_measured_ &&
+      (neighboursStale(max_displacement2_) || forceListStale(max_displacement2_, 0.0))) {
+    max_displacement2_ = measureDisplacement2();
+    displacement_measured_ = true;
+    ++displacement_measures_;
+  }
+  if (neighboursStale(max_displacement2_)) {
     rebuild();
-  } else if (forceListStale()) {
+  } else if (forceListStale(max_displacement2_, 0.0)) {
     refreshForceList();
   }
+}
+
+// Whether the coming step's pass should measure the displacement: when the
+// bound after the step could make the lists look stale. Its move is taken as
+// twice the last step's, and the walls two steps on; a step that moves more
+// only leaves a bound that is measured at the next updateNeighbours.
+bool System::stepMeasuresDisplacement() const {
+  if (watch_ == DisplacementWatch::EveryStep) return true;
+  const double ahead = std::sqrt(max_displacement2_) + 2.0 * step_travel_;
+  return neighboursStale(ahead * ahead) || forceListStale(ahead * ahead, 2.0);
+}
+
+double System::measureDisplacement2() {
+  const detail::ParticleKernelView v = detail::particleKernelView(pairs_, built_at_, particles_, true);
+  return reduceBlocks(
+      particles_.size(), 0.0,
+      [&](std::size_t begin, std::size_t end) {
+        double m = 0.0;
+        for (std::size_t i = begin; i < end; ++i) m = std::max(m, detail::displacementSinceRefresh2(v, i));
+        return m;
+      },
+      [](double a, double b) { return std::max(a, b); });
+}
+
+void System::recordTravel(const PassDisplacement& d, bool measured) {
+  step_travel_ = std::sqrt(d.step2);
+  if (measured) {
+    max_displacement2_ = d.since_refresh2;
+    ++displacement_measures_;
+  } else {
+    // Squared and rounded up, so that its root is never below the bound.
+    const double bound = boundAfterStep(std::sqrt(max_displacement2_), d.step2);
+    max_displacement2_ = bound * bound * (1.0 + 0x1p-50);
+  }
+  displacement_measured_ = measured;
 }
 
 void System::rebuild() {
@@ -167,6 +215,7 @@ void System::rebuild() {
   AlignedVector<std::int32_t>().swap(index_at_build_);  // every particle where it was built
   for (Wall& w : walls_) w.travel_since_build = w.travel_since_refresh = 0.0;
   max_displacement2_ = 0.0;
+  displacement_measured_ = true;
   travel_before_refresh_ = 0.0;
   rebuild_requested_ = false;
   ++rebuilds_;
@@ -205,6 +254,7 @@ void System::refreshForceList() {
   wall_contacts_ = std::move(fresh_walls);
   for (Wall& w : walls_) w.travel_since_refresh = 0.0;
   max_displacement2_ = 0.0;
+  displacement_measured_ = true;
   ++refreshes_;
 }
 
@@ -228,18 +278,17 @@ void System::reduceWallForces() {
 void System::step() {
   if (!(motion_.dt > 0.0)) throw TimeStepError("no time step set: call setTimeStep or useAutomaticTimeStep");
   updateNeighbours();
-  std::visit(
+  const bool measure = stepMeasuresDisplacement();
+  const PassDisplacement travel = std::visit(
       [&](const auto& law) {
-        if (fusedPasses()) {
-          max_displacement2_ =
-              fusedStep(law, motion_, walls_, pairs_, wall_contacts_, built_at_, particles_, fused_loop_);
-          return;
-        }
+        if (fusedPasses())
+          return fusedStep(law, motion_, walls_, pairs_, wall_contacts_, built_at_, particles_, fused_loop_, measure);
         computePairForces(law, particles_, pairs_, motion_.dt, &pair_loop_);
-        max_displacement2_ =
-            updateParticles(law, motion_, walls_, pairs_, wall_contacts_, built_at_, particles_, &particle_loop_);
+        return updateParticles(law, motion_, walls_, pairs_, wall_contacts_, built_at_, particles_, measure,
+                               &particle_loop_);
       },
       law_);
+  recordTravel(travel, measure);
   reduceWallForces();
   for (Wall& w : walls_) w.advance(motion_.dt);
   time_ += motion_.dt;
@@ -258,7 +307,7 @@ void System::computeForces() {
   std::visit(
       [&](const auto& law) {
         computePairForces(law, particles_, pairs_, 0.0);
-        updateParticles(law, still, walls_, pairs_, wall_contacts_, built_at_, particles_);
+        updateParticles(law, still, walls_, pairs_, wall_contacts_, built_at_, particles_, false);
       },
       law_);
   pairs_.history = pair_history;

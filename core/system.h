@@ -6,6 +6,7 @@
 #include <omp.h>
 
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <stdexcept>
 #include <string>
@@ -117,6 +118,17 @@ class System {
     if (schedule_ != StepSchedule::Automatic) return schedule_ == StepSchedule::Fused;
     return particles_.size() >= kFusedStepFromParticles || omp_get_max_threads() == 1;
   }
+  // The step measures the particles' displacement since the force list's
+  // refresh only when a bound of it could reach what the lists allow
+  // (displacement_watch.h), or at every step. The same bits either way.
+  enum class DisplacementWatch { Bounded, EveryStep };
+  void setDisplacementWatch(DisplacementWatch watch) { watch_ = watch; }
+  // Measures of the displacement so far: steps that measured it, and
+  // measures of a bound that looked stale (not saved in checkpoints).
+  std::uint64_t displacementMeasures() const { return displacement_measures_; }
+  // The largest squared displacement of a particle since the force list's
+  // refresh, or a bound of it, m^2.
+  double displacementBound2() const { return max_displacement2_; }
   void step();
   void run(std::uint64_t steps) {
     for (std::uint64_t s = 0; s < steps; ++s) step();
@@ -162,8 +174,13 @@ class System {
   friend void saveSystemState(const System& s, StateWriter& out);
   friend void loadSystemState(System& s, StateReader& in);
 
-  bool neighboursStale() const;
-  bool forceListStale() const;
+  // Whether the lists are stale after a largest displacement of
+  // sqrt(displacement2) since the refresh (m^2).
+  bool neighboursStale(double displacement2) const;
+  bool forceListStale(double displacement2, double wall_steps) const;
+  bool stepMeasuresDisplacement() const;
+  double measureDisplacement2();
+  void recordTravel(const PassDisplacement& d, bool measured);
   double forceGap() const { return params_.force_gap_fraction * params_.skin; }
   void revalidateTimeStep();
   void spellOutIndexAtBuild();
@@ -185,15 +202,23 @@ class System {
   // empty while no particle has been added or deleted since.
   AlignedVector<std::int32_t> index_at_build_;
   bool rebuild_requested_ = true;
-  // Largest squared displacement of a particle since the force list was built, m^2.
+  // Largest squared displacement of a particle since the force list was
+  // built, m^2: measured, or a bound of it (displacement_watch.h).
   double max_displacement2_ = 0.0;
+  // Not state, as neither changes the bits: whether max_displacement2_ was
+  // measured (false after a load, which at worst measures it once more), and
+  // the largest distance a particle moved in the last step (m; infinite after
+  // a load, so that the next step measures).
+  bool displacement_measured_ = true;
+  double step_travel_ = std::numeric_limits<double>::infinity();
   // Positions at the cell search and at the last force-list build, and the
   // largest displacement from the search at that build (m): the candidates
   // hold while that plus the displacement since the refresh stays below half the skin.
   BuildPositions built_at_;
   // How the step's two passes split their blocks between the threads (not
   // state: a tuning learnt from the last steps, with no effect on the bits).
-  SteadyLoop pair_loop_, particle_loop_;
+  SteadyLoop<> pair_loop_;
+  SteadyLoop<PassDisplacement> particle_loop_;
   FusedLoop fused_loop_;
   StepSchedule schedule_ = StepSchedule::Automatic;  // a choice of schedule, not state: same bits either way
   double travel_before_refresh_ = 0.0;
@@ -202,6 +227,8 @@ class System {
   std::uint64_t steps_ = 0;
   std::uint64_t rebuilds_ = 0;
   std::uint64_t refreshes_ = 0;
+  DisplacementWatch watch_ = DisplacementWatch::Bounded;  // a choice of work, not state: same bits either way
+  std::uint64_t displacement_measures_ = 0;               // not state: a count for benchmarks and tests
 };
 
 }  // namespace dem

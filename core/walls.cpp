@@ -61,12 +61,17 @@ Wall& Wall::inStack(int stack_id) {
   return *this;
 }
 
-void Wall::advance(double dt) {
-  origin += velocity * dt;
+double Wall::stepTravel(double dt) const {
   double travel = velocity.norm() * dt;
+  if (shape == WallShape::Cylinder) travel += std::abs(radial_velocity) * dt;
+  return travel;
+}
+
+void Wall::advance(double dt) {
+  const double travel = stepTravel(dt);
+  origin += velocity * dt;
   if (shape == WallShape::Cylinder) {
     radius += radial_velocity * dt;
-    travel += std::abs(radial_velocity) * dt;
     z_min += velocity.z() * dt;
     z_max += velocity.z() * dt;
   }

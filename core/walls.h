@@ -77,6 +77,8 @@ struct Wall {
   Wall& boundedByRectangle(const Eigen::Vector3d& u, double half_u_m, const Eigen::Vector3d& v, double half_v_m);
   Wall& inStack(int stack_id);
 
+  // How far one step of its velocities moves the wall's surface at most, m.
+  double stepTravel(double dt) const;
   // Moves the wall by one step of its velocities.
   void advance(double dt);
 };

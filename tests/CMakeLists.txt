@@ -5,6 +5,7 @@ add_executable(core_tests
   test_checkpoint_state.cpp
   test_contact_law.cpp
   test_determinism.cpp
+  test_displacement_watch.cpp
   test_golden.cpp
   test_integration.cpp
   test_measurements.cpp

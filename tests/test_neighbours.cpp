@@ -181,27 +181,12 @@ System unsortedPackingSystem(double force_gap_fraction) {
   return System(linearSpringLaw(sandLaw()), sp);
 }
 
-// Every particle column, one after another: the bits two runs must share.
-std::vector<double> particleColumns(const System& s) {
-  std::vector<double> state;
-  for (std::size_t c = 0; c < ParticleStore::kArrayCount; ++c) {
-    const auto& col = s.particles().rawArray(c);
-    state.insert(state.end(), col.begin(), col.end());
-  }
-  return state;
-}
-
 // The busy packing of the determinism test, with the particles kept in their
 // order (no sort at the cell search), so that the gather order of every
 // particle is the same whenever the lists are rebuilt.
 std::vector<double> runPackingWithForceGap(double force_gap_fraction, std::uint64_t& refreshes) {
   System s = unsortedPackingSystem(force_gap_fraction);
-  const int per_side = 12;
-  const double r = 1e-4, squeeze = 0.002;
-  addSqueezedLattice(s, per_side, r, squeeze, 0.002, 0.5, 99);
-  addBoxWalls(s, latticeSide(per_side, r, squeeze), 1e6, 0.475);
-  s.walls()[5].velocity = Eigen::Vector3d(0.2, 0.0, -1.0);
-  s.setTimeStep(1e-8);
+  addBusyBox(s);
   s.run(2000);
   refreshes = s.refreshCount();
   return particleColumns(s);

@@ -77,6 +77,27 @@ inline void addBoxWalls(System& s, double L, double stiffness, double friction) 
   s.addWall(Wall::plane("z+", top, -Eigen::Vector3d::UnitZ()).withMaterial(stiffness, friction));
 }
 
+// The busy packing of the determinism test: 1,728 spheres at up to 0.5 m/s
+// in a box whose lid descends at 1 m/s and slides at 0.2 m/s, dt = 10 ns.
+inline void addBusyBox(System& s) {
+  const int per_side = 12;
+  const double r = 1e-4, squeeze = 0.002;
+  addSqueezedLattice(s, per_side, r, squeeze, 0.002, 0.5, 99);
+  addBoxWalls(s, latticeSide(per_side, r, squeeze), 1e6, 0.475);
+  s.walls()[5].velocity = Eigen::Vector3d(0.2, 0.0, -1.0);
+  s.setTimeStep(1e-8);
+}
+
+// Every particle column, one after another: the bits two runs must share.
+inline std::vector<double> particleColumns(const System& s) {
+  std::vector<double> state;
+  for (std::size_t c = 0; c < ParticleStore::kArrayCount; ++c) {
+    const auto& col = s.particles().rawArray(c);
+    state.insert(state.end(), col.begin(), col.end());
+  }
+  return state;
+}
+
 inline std::size_t indexOfId(const ParticleStore& p, std::int64_t id) {
   for (std::size_t i = 0; i < p.size(); ++i)
     if (p.ids()[i] == id) return i;
