@@ -3,15 +3,18 @@
 // every step.
 //
 // The lists hold while the largest displacement since the force list's
-// refresh, D, stays below what System::displacementAllowance allows. Measuring
-// D reads the positions at the build (36 bytes a particle) and costs a step on
-// one thread about 5 % (docs/performance.md). But a particle cannot get
-// farther than D plus what it moved in the step, so a step that does not
-// measure adds (a bound of) the largest distance any particle moved in it,
-// which the pass has in registers, to D, kept as a bound. The step measures again only when
-// the bound could reach the allowance, and a stale-looking bound is measured
-// before a refresh or rebuild is decided. Every refresh and rebuild therefore
-// falls on the step it would fall on if every step measured: the same bits.
+// refresh, D, as the step measures it from the positions at the builds (36
+// bytes a particle), stays below what System::neighboursStale and
+// System::forceListStale allow. Measuring it made a step on one thread 3-4 %
+// slower (docs/performance.md). But a particle cannot get farther than it was
+// plus what it moved in the step, so a step that does not measure adds (a
+// bound of) the largest distance any particle moved in it, which the pass has
+// in registers, to D, kept as a bound. The step measures again only when the
+// bound could make a list look stale (System::stepMeasuresDisplacement), and a
+// bound that looks stale is measured before a refresh or a cell search is
+// decided. The bound is never below what a measure would give, so every
+// refresh and search falls on the step where measuring every step puts it:
+// the same bits.
 #pragma once
 
 #include <algorithm>
@@ -34,14 +37,18 @@ struct PassDisplacement {
   }
 };
 
-// A bound of D after a step that moved no particle farther than sqrt(step2),
-// from `bound` before it (both m). Each move is the difference of the rounded
-// positions before and after it, squared and summed in double: the computed
-// values are within a few units in the last place (2^-53) of the true ones,
-// so 2^-48 of the sum covers them with room to spare.
-inline double boundAfterStep(double bound, double step2) {
+// A bound of D after a step that moved no particle farther than sqrt(step2)
+// (m^2), from `bound` before it (m). `slack` (m), added when the bound starts
+// from a measure or from a refresh's zero: how far a later measure may lie
+// above the distance from the position at the refresh, as the measure works
+// from the single-precision offsets (their rounding, up to 2^-25 of the skin
+// a component) and rounds its own differences (a few units in the last place
+// of the skin). Each move is the difference of the rounded positions before
+// and after it, squared and summed in double: within a few units in the last
+// place (2^-53) of the true one, which 2^-48 of the sum covers with room to spare.
+inline double boundAfterStep(double bound, double step2, double slack) {
   constexpr double kRounding = 1.0 + 0x1p-48;
-  return (bound + std::sqrt(step2)) * kRounding;
+  return (bound + slack + std::sqrt(step2)) * kRounding;
 }
 
 }  // namespace dem

@@ -59,10 +59,11 @@ struct ParticleKernelView {
   bool measure_displacement;  // PassDisplacement::since_refresh2 wanted (sx..oz read)
 };
 
-// Particle i's squared displacement since the force list's refresh, m^2:
-// the pass and System::measureDisplacement2 share this one expression, so
-// that both give the same bits.
-inline double displacementSinceRefresh2(const ParticleKernelView& v, std::size_t i) {
+// Particle i's squared displacement since the force list's refresh, m^2.
+// The pass and System::measureDisplacement2 call this one compiled function,
+// so that both give the same bits (inlined, each could contract its products
+// into fused multiply-adds its own way).
+[[gnu::noinline]] inline double displacementSinceRefresh2(const ParticleKernelView& v, std::size_t i) {
   const double* x = v.pos + kRecordWidth * i;
   const double dx = (x[0] - v.sx[i]) - v.ox[i], dy = (x[1] - v.sy[i]) - v.oy[i], dz = (x[2] - v.sz[i]) - v.oz[i];
   return dx * dx + dy * dy + dz * dz;
@@ -245,7 +246,7 @@ inline void prefetchPartnerSlots(const SlotView& v, std::size_t begin, std::size
 }
 
 // One block of particles, [begin, end) (parallel.h's block begin / kBlockSize);
-// returns its largest squared displacement since the build, and writes its
+// returns how far its particles moved (PassDisplacement), and writes its
 // wall totals (wc.block_totals, sized by prepareBlockTotals).
 template <class Law>
 PassDisplacement particleBlock(const Law& law, const MotionParams motion, std::span<const Wall> walls,

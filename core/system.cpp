@@ -139,6 +139,7 @@ void System::updateNeighbours() {
       (neighboursStale(max_displacement2_) || forceListStale(max_displacement2_, 0.0))) {
     max_displacement2_ = measureDisplacement2();
     displacement_measured_ = true;
+    bound_from_bound_step_ = false;
     ++displacement_measures_;
   }
   if (neighboursStale(max_displacement2_)) {
@@ -176,11 +177,14 @@ void System::recordTravel(const PassDisplacement& d, bool measured) {
     max_displacement2_ = d.since_refresh2;
     ++displacement_measures_;
   } else {
+    // A bound that starts from a measure (or a build's zero) takes on the measure's rounding once.
+    const double slack = bound_from_bound_step_ ? 0.0 : BuildPositions::kOffsetRounding * params_.skin;
+    const double bound = boundAfterStep(std::sqrt(max_displacement2_), d.step2, slack);
     // Squared and rounded up, so that its root is never below the bound.
-    const double bound = boundAfterStep(std::sqrt(max_displacement2_), d.step2);
     max_displacement2_ = bound * bound * (1.0 + 0x1p-50);
   }
   displacement_measured_ = measured;
+  bound_from_bound_step_ = !measured;
 }
 
 void System::rebuild() {
@@ -215,7 +219,7 @@ void System::rebuild() {
   AlignedVector<std::int32_t>().swap(index_at_build_);  // every particle where it was built
   for (Wall& w : walls_) w.travel_since_build = w.travel_since_refresh = 0.0;
   max_displacement2_ = 0.0;
-  displacement_measured_ = true;
+  displacement_measured_ = true, bound_from_bound_step_ = false;
   travel_before_refresh_ = 0.0;
   rebuild_requested_ = false;
   ++rebuilds_;
@@ -254,7 +258,7 @@ void System::refreshForceList() {
   wall_contacts_ = std::move(fresh_walls);
   for (Wall& w : walls_) w.travel_since_refresh = 0.0;
   max_displacement2_ = 0.0;
-  displacement_measured_ = true;
+  displacement_measured_ = true, bound_from_bound_step_ = false;
   ++refreshes_;
 }
 

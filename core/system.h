@@ -59,7 +59,13 @@ class System {
   System(ContactLaw law, SystemParams params);
 
   // --- Particles. Structural changes take effect at the next step.
-  ParticleStore& particles() { return particles_; }
+  // Mutable access: a caller that moves particles by hand must call
+  // invalidateNeighbours(), and the next step measures their displacement
+  // in any case (displacement_watch.h), as every step did before.
+  ParticleStore& particles() {
+    step_travel_ = std::numeric_limits<double>::infinity();
+    return particles_;
+  }
   const ParticleStore& particles() const { return particles_; }
   std::size_t addParticle(const NewParticle& p);
   // Deletes the particles whose stable ids are listed; histories of the others survive.
@@ -205,11 +211,14 @@ class System {
   // Largest squared displacement of a particle since the force list was
   // built, m^2: measured, or a bound of it (displacement_watch.h).
   double max_displacement2_ = 0.0;
-  // Not state, as neither changes the bits: whether max_displacement2_ was
-  // measured (false after a load, which at worst measures it once more), and
-  // the largest distance a particle moved in the last step (m; infinite after
-  // a load, so that the next step measures).
+  // Not state, as none changes the bits: whether max_displacement2_ was
+  // measured (false after a load, which at worst measures it once more);
+  // whether a step's bound made it, and so holds a measure's rounding
+  // (false after a load: it is added again); a bound of the largest distance a
+  // particle moved in the last step (m; infinite after a load, or after
+  // mutable access to the particles, so that the next step measures).
   bool displacement_measured_ = true;
+  bool bound_from_bound_step_ = false;
   double step_travel_ = std::numeric_limits<double>::infinity();
   // Positions at the cell search and at the last force-list build, and the
   // largest displacement from the search at that build (m): the candidates
