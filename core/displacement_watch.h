@@ -5,8 +5,8 @@
 // The lists hold while the largest displacement since the force list's
 // refresh, D, as the step measures it from the positions at the builds (36
 // bytes a particle), stays below what System::neighboursStale and
-// System::forceListStale allow. Measuring it made a step on one thread 3-4 %
-// slower (docs/performance.md). But a particle cannot get farther than it was
+// System::forceListStale allow. Measuring it at every step cost a step on one
+// thread 1.5-3 % (docs/performance.md). But a particle cannot get farther than it was
 // plus what it moved in the step, so a step that does not measure adds (a
 // bound of) the largest distance any particle moved in it, which the pass has
 // in registers, to D, kept as a bound. The step measures again only when the
