@@ -90,7 +90,10 @@ inline void copySumsToStarts(BlockSlotSums& out, std::size_t count) {
 // starting forces the caller wrote into out.sum(i - begin) (arms zero); on
 // return out.sum(i - begin) holds particle i's force and arm sums, the bits of
 // SlotView::accumulate.
-inline void sumSlotsOfBlock(const SlotView& v, std::size_t begin, std::size_t end, BlockSlotSums& out) {
+// Always inlined into the gather: g++ 12 left it out of line after an
+// unrelated change (45550f6), which cost the race step on one thread 1.5 %.
+[[gnu::always_inline]] inline void sumSlotsOfBlock(const SlotView& v, std::size_t begin, std::size_t end,
+                                                   BlockSlotSums& out) {
   const std::size_t count = end - begin;
   const auto at = [](const std::int32_t* offsets, std::size_t i) { return static_cast<std::size_t>(offsets[i]); };
   // Own slots: slot q belongs to first[q].
