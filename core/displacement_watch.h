@@ -6,7 +6,7 @@
 // refresh, D, as the step measures it from the positions at the builds (36
 // bytes a particle), stays below what System::neighboursStale and
 // System::forceListStale allow. Measuring it at every step cost a step on one
-// thread 1.5-3 % (docs/performance.md). But a particle cannot get farther than it was
+// thread 2-4 % (docs/performance.md). But a particle cannot get farther than it was
 // plus what it moved in the step, so a step that does not measure adds (a
 // bound of) the largest distance any particle moved in it, which the pass has
 // in registers, to D, kept as a bound. The step measures again only when the
