@@ -9,7 +9,6 @@
 // near one, several rings for each sphere beside the stack) is timed as a case
 // pays it. The top platen descends as in the race deck, and the rings shear
 // (top ring fastest).
-#include <algorithm>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -72,11 +71,7 @@ void apparatusBenchmark(benchmark::State& state, Apparatus a, std::int64_t threa
   setParticleCounters(state, system.particles().size(), loop_s);
   state.counters["wall_candidates"] = static_cast<double>(system.wallCandidates().size());
   state.counters["wall_contacts"] = static_cast<double>(system.wallContacts().size());
-  state.counters["rebuilds"] = static_cast<double>(system.rebuildCount() - 1);
-  state.counters["refreshes"] = static_cast<double>(system.refreshCount());
-  // Measures of the displacement a step (displacement_watch.h): most steps only bound it.
-  state.counters["measures_per_step"] = static_cast<double>(system.displacementMeasures()) /
-                                        static_cast<double>(std::max<std::uint64_t>(1, system.stepCount()));
+  setListCounters(state, system);
 }
 
 }  // namespace

@@ -3,7 +3,6 @@
 // two passes over all particles. The counter pairs_across_middle counts the
 // force-list pairs whose members lie on either side of the middle block
 // boundary: what two threads exchange between their cores at every step.
-#include <algorithm>
 #include <string>
 
 #include "bench_registry.h"
@@ -26,11 +25,7 @@ void stepBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads
   if (two_passes) system.setStepSchedule(System::StepSchedule::TwoPasses);
   const double loop_s = timedLoop(state, [&] { system.step(); });
   setParticleCounters(state, system.particles().size(), loop_s);
-  state.counters["rebuilds"] = static_cast<double>(system.rebuildCount() - 1);
-  state.counters["refreshes"] = static_cast<double>(system.refreshCount());
-  // Measures of the displacement a step (displacement_watch.h): most steps only bound it.
-  state.counters["measures_per_step"] = static_cast<double>(system.displacementMeasures()) /
-                                        static_cast<double>(std::max<std::uint64_t>(1, system.stepCount()));
+  setListCounters(state, system);
   state.counters["pairs"] = static_cast<double>(system.pairs().size());
   state.counters["pairs_across_middle"] = static_cast<double>(pairsAcrossMiddle(system));
 }

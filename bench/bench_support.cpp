@@ -2,6 +2,7 @@
 
 #include <omp.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <map>
 #include <memory>
@@ -54,6 +55,13 @@ void setParticleCounters(benchmark::State& state, std::size_t particles, double 
   state.counters["particles"] = static_cast<double>(particles);
   state.counters["particle_steps_per_s"] = benchmark::Counter(particle_steps, benchmark::Counter::kIsRate);
   state.counters["ns_per_particle_step"] = particle_steps > 0.0 ? 1e9 * loop_s / particle_steps : 0.0;
+}
+
+void setListCounters(benchmark::State& state, const System& system) {
+  state.counters["rebuilds"] = static_cast<double>(system.rebuildCount() - 1);
+  state.counters["refreshes"] = static_cast<double>(system.refreshCount());
+  state.counters["measures_per_step"] = static_cast<double>(system.displacementMeasures()) /
+                                        static_cast<double>(std::max<std::uint64_t>(1, system.stepCount()));
 }
 
 }  // namespace dem::bench

@@ -45,4 +45,10 @@ double timedLoop(benchmark::State& state, Body&& body) {
 // of loop_s seconds in which one iteration touches every particle once.
 void setParticleCounters(benchmark::State& state, std::size_t particles, double loop_s);
 
+// rebuilds (cell searches after the first), refreshes of the force list, and
+// measures_per_step, the share of steps that measured the displacement since
+// the refresh instead of bounding it (displacement_watch.h), over the
+// system's life.
+void setListCounters(benchmark::State& state, const System& system);
+
 }  // namespace dem::bench

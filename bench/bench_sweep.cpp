@@ -18,7 +18,7 @@ void sweepBenchmark(benchmark::State& state, std::int64_t target, std::int64_t t
   system.setStepSchedule(schedule);
   const double loop_s = timedLoop(state, [&] { system.step(); });
   setParticleCounters(state, system.particles().size(), loop_s);
-  state.counters["rebuilds"] = static_cast<double>(system.rebuildCount() - 1);
+  setListCounters(state, system);
   state.counters["fused"] = system.fusedPasses() ? 1.0 : 0.0;
 }
 
