@@ -135,11 +135,10 @@ void System::updateNeighbours() {
   // decides, so that refreshes and rebuilds fall where measuring every step
   // puts them (displacement_watch.h). A requested rebuild needs no measure
   // (and the build positions may no longer match the particles).
-  if (!rebuild_requested_ && !displacement_measured_ &&
+  if (!rebuild_requested_ && displacement_known_ != DisplacementKnown::Measured &&
       (neighboursStale(max_displacement2_) || forceListStale(max_displacement2_, 0.0))) {
     max_displacement2_ = measureDisplacement2();
-    displacement_measured_ = true;
-    bound_from_bound_step_ = false;
+    displacement_known_ = DisplacementKnown::Measured;
     ++displacement_measures_;
   }
   if (neighboursStale(max_displacement2_)) {
@@ -178,13 +177,13 @@ void System::recordTravel(const PassDisplacement& d, bool measured) {
     ++displacement_measures_;
   } else {
     // A bound that starts from a measure (or a build's zero) takes on the measure's rounding once.
-    const double slack = bound_from_bound_step_ ? 0.0 : BuildPositions::kOffsetRounding * params_.skin;
+    const bool from_bound = displacement_known_ == DisplacementKnown::Bound;
+    const double slack = from_bound ? 0.0 : BuildPositions::kOffsetRounding * params_.skin;
     const double bound = boundAfterStep(std::sqrt(max_displacement2_), d.step2, slack);
     // Squared and rounded up, so that its root is never below the bound.
     max_displacement2_ = bound * bound * (1.0 + 0x1p-50);
   }
-  displacement_measured_ = measured;
-  bound_from_bound_step_ = !measured;
+  displacement_known_ = measured ? DisplacementKnown::Measured : DisplacementKnown::Bound;
 }
 
 void System::rebuild() {
@@ -219,7 +218,7 @@ void System::rebuild() {
   AlignedVector<std::int32_t>().swap(index_at_build_);  // every particle where it was built
   for (Wall& w : walls_) w.travel_since_build = w.travel_since_refresh = 0.0;
   max_displacement2_ = 0.0;
-  displacement_measured_ = true, bound_from_bound_step_ = false;
+  displacement_known_ = DisplacementKnown::Measured;
   travel_before_refresh_ = 0.0;
   rebuild_requested_ = false;
   ++rebuilds_;
@@ -258,7 +257,7 @@ void System::refreshForceList() {
   wall_contacts_ = std::move(fresh_walls);
   for (Wall& w : walls_) w.travel_since_refresh = 0.0;
   max_displacement2_ = 0.0;
-  displacement_measured_ = true, bound_from_bound_step_ = false;
+  displacement_known_ = DisplacementKnown::Measured;
   ++refreshes_;
 }
 

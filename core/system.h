@@ -211,14 +211,14 @@ class System {
   // Largest squared displacement of a particle since the force list was
   // built, m^2: measured, or a bound of it (displacement_watch.h).
   double max_displacement2_ = 0.0;
-  // Not state, as none changes the bits: whether max_displacement2_ was
-  // measured (false after a load, which at worst measures it once more);
-  // whether a step's bound made it, and so holds a measure's rounding
-  // (false after a load: it is added again); a bound of the largest distance a
+  // Not state, as neither changes the bits: what max_displacement2_ is (a
+  // measure, or a build's zero, which the next bound adds the measure's
+  // rounding to; a step's bound, measured before it decides anything; or
+  // loaded, either, and so both), and a bound of the largest distance a
   // particle moved in the last step (m; infinite after a load, or after
   // mutable access to the particles, so that the next step measures).
-  bool displacement_measured_ = true;
-  bool bound_from_bound_step_ = false;
+  enum class DisplacementKnown { Measured, Bound, Loaded };
+  DisplacementKnown displacement_known_ = DisplacementKnown::Measured;
   double step_travel_ = std::numeric_limits<double>::infinity();
   // Positions at the cell search and at the last force-list build, and the
   // largest displacement from the search at that build (m): the candidates

@@ -36,7 +36,7 @@ static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save 
 // on the results. PairList::serial
 // is not saved either: a loaded list is a new list, with a new serial; nor
 // WallContactList::block_totals, rewritten by every pass before it is read;
-// nor displacement_measured_, bound_from_bound_step_, step_travel_, watch_ and displacement_measures_:
+// nor displacement_known_, step_travel_, watch_ and displacement_measures_:
 // when the step measures the displacement changes no bit (displacement_watch.h).)
 static_assert(sizeof(System) == 1760,
               "System changed: save and load the new member below (or note why it need not be)");
@@ -609,8 +609,7 @@ void loadSystemState(System& s, StateReader& in) {
   s.refreshes_ = clock.refreshes;
   s.auto_dt_safety_ = clock.auto_dt_safety;
   s.max_displacement2_ = clock.max_displacement2;
-  s.displacement_measured_ = false;  // taken as a bound: measured again when it looks stale
-  s.bound_from_bound_step_ = false;  // the measure's rounding added at the next bound
+  s.displacement_known_ = System::DisplacementKnown::Loaded;
   s.step_travel_ = std::numeric_limits<double>::infinity();
   s.travel_before_refresh_ = clock.travel_before_refresh;
   s.rebuild_requested_ = clock.rebuild_requested;
