@@ -77,6 +77,10 @@ target_compile_definitions(case_tests PRIVATE DEM_SOURCE_DIR="${PROJECT_SOURCE_D
 add_dependencies(case_tests dem)
 gtest_discover_tests(case_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300 ENVIRONMENT "OMP_WAIT_POLICY=PASSIVE")
 
+# The perf gate's reader of callgrind profiles (scripts/callgrind-calls), on a
+# profile it carries: names, compressed ids, steady-state rates, the check.
+add_test(NAME callgrind_calls_self_test COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/callgrind-calls --self-test)
+
 # The fuzz entry point over its seed corpus and cases/, under the normal
 # compiler: what fuzzing once found stays fixed.
 add_executable(case_parser_corpus fuzz_case_parser.cpp)
