@@ -54,8 +54,11 @@ struct ParticleKernelView {
   const float *ox, *oy, *oz;
   const std::uint32_t* flags;
   SlotView slots;
-  std::size_t count;          // particles
-  bool segmented_slot_sums;   // sum the slots with sumSlotsOfBlock, not row by row (rowsOrSegments)
+  std::size_t count;         // particles
+  bool segmented_slot_sums;  // sum the slots with sumSlotsOfBlock, not row by row (rowsOrSegments)
+  // The list's partner entries when the segmented sum should ask for partner
+  // slots ahead (prefetchesPartnerSlots), else 0.
+  std::size_t partner_prefetch_entries;
   bool measure_displacement;  // PassDisplacement::since_refresh2 wanted (sx..oz read)
 };
 
@@ -83,6 +86,14 @@ inline constexpr std::size_t kRowGatherParticlesPerThread = 8192;
 inline bool segmentedSlotSums(std::size_t n, int threads) {
   return kRecordInOneRegister && n > kRowGatherParticlesPerThread * static_cast<std::size_t>(std::max(threads, 1));
 }
+
+// Particles from which the gather asks for its partner slots ahead
+// (slot_sums.h). Beyond the L3 the slots of far partners come from memory: 1M
+// particles 3-5 % faster a step for it on a Zen 5; at 128k, whose far slots
+// are still in the L3, 1 thread was 3 % slower (docs/performance.md, "Far partners").
+inline constexpr std::size_t kPrefetchPartnerSlotsFromParticles = std::size_t{1} << 18;
+
+inline bool prefetchesPartnerSlots(std::size_t n) { return n >= kPrefetchPartnerSlotsFromParticles; }
 
 // Particles per gather-and-advance chunk: small enough that their forces
 // stay in L1 between the two loops.
@@ -129,7 +140,7 @@ void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wa
       storeRecord(s, Record{mass[i] * gx, mass[i] * gy, mass[i] * gz, 0.0});
       storeHalfRecord(s + 4, HalfRecord{0.0, 0.0});
     }
-    sumSlotsOfBlock(v.slots, begin, end, sums);
+    sumSlotsOfBlock(v.slots, begin, end, sums, v.partner_prefetch_entries);
     for (std::size_t i = begin; i < end; ++i) {
       const std::size_t m = i - begin;
       const double* s = sums.sum(m);  // f0, f1, f2, a0, a1, a2
@@ -233,18 +244,6 @@ inline PassDisplacement advanceParticles(const MotionParams& motion, const Parti
                                 : advanceChunk<false>(motion, v, f, begin, end);
 }
 
-// Asks for the partner slots of particles [begin, end) ahead of their gather:
-// those slots lie in the rows of their partners, which for a few particles in
-// a hundred are far along the curve, and so in memory rather than in cache.
-inline void prefetchPartnerSlots(const SlotView& v, std::size_t begin, std::size_t end) {
-  for (std::int32_t q = v.partner_start[begin]; q < v.partner_start[end]; ++q) {
-    const std::int32_t k = v.partner_slot[q];
-    if (k < v.handed_below) continue;  // read from its handed copy: its line is another core's
-    const char* slot = reinterpret_cast<const char*>(v.slot + k);
-    __builtin_prefetch(slot), __builtin_prefetch(slot + sizeof(PairResult) - 1), __builtin_prefetch(v.second + k);
-  }
-}
-
 // One block of particles, [begin, end) (parallel.h's block begin / kBlockSize);
 // returns how far its particles moved (PassDisplacement), and writes its
 // wall totals (wc.block_totals, sized by prepareBlockTotals).
@@ -257,7 +256,6 @@ PassDisplacement particleBlock(const Law& law, const MotionParams motion, std::s
   PassDisplacement travel;
   for (std::size_t b = begin; b < end; b += kChunkSize) {
     const std::size_t e = std::min(end, b + kChunkSize);
-    prefetchPartnerSlots(v.slots, e, std::min(v.count, e + kChunkSize));
     gatherForces(law, motion, walls, wc, v, b, e, forces, wall_totals);
     travel = travel.larger(advanceParticles(motion, v, forces, b, e));
   }
@@ -277,6 +275,7 @@ inline ParticleKernelView particleKernelView(const PairList& pairs, const BuildP
   v.slots = pairs.slots();
   v.count = p.size();
   v.segmented_slot_sums = segmentedSlotSums(p.size(), omp_get_max_threads());
+  v.partner_prefetch_entries = prefetchesPartnerSlots(p.size()) ? pairs.partner_slot.size() : 0;
   return v;
 }
 

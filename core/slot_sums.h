@@ -9,6 +9,7 @@
 // then partner slots, each ascending), so its bits are the same.
 #pragma once
 
+#include <algorithm>
 #include <cstddef>
 #include <cstdint>
 
@@ -19,6 +20,15 @@ namespace dem {
 
 // Particles a block sums at most.
 inline constexpr std::size_t kSlotSumBlock = 128;
+
+// How many partner entries ahead of the one it adds the partner sum asks for
+// the slot, when asked to (about 27 particles ahead). A partner slot lies in
+// its first member's row, which for a few entries in a hundred is far back
+// along the curve: beyond the L3 each of those loads waited about 100 TSC
+// cycles (docs/performance.md, "Far partners"). Asked for entry by entry,
+// inside the loop, because a burst of requests for the next block's slots
+// did nothing: most of them hit, and the few that would not were lost among them.
+inline constexpr std::size_t kPartnerPrefetchDistance = 64;
 
 // Doubles per particle in a sum: (f0, f1, f2, a0) then (a1, a2), force and
 // arm as a slot holds them; two lanes unused, so that each sum is aligned.
@@ -40,15 +50,25 @@ struct BlockSlotSums {
 
 namespace detail {
 
+// Asks for the slot of partner entry q, and for its second member (the
+// entry's particle), both where they lie.
+inline void prefetchPartnerSlot(const SlotView& v, std::size_t q) {
+  const std::int32_t k = v.partner_slot[q];
+  const char* slot = reinterpret_cast<const char*>(v.slot + k);
+  __builtin_prefetch(slot), __builtin_prefetch(slot + sizeof(PairResult) - 1), __builtin_prefetch(v.second + k);
+}
+
 // For q in [from, to): adds (or, kPartner, subtracts the force and adds the
 // arm of) the slot slot_of(q) to the sum of particle owner_of(q) - begin; a
-// partner slot read where SlotView::partnerResult says.
+// partner slot read where SlotView::partnerResult says. With kPrefetch (partner
+// entries only) it asks for the slot kPartnerPrefetchDistance entries on, below
+// entry `prefetch_before`.
 // Entries of one particle are consecutive. A particle's sum starts from its
 // start copy; particles without an entry keep theirs. (Two interleaved
 // ranges, to overlap two chains of additions, were no faster on a Zen 5.)
-template <bool kPartner, bool kHanded, class SlotOf, class OwnerOf>
+template <bool kPartner, bool kHanded, bool kPrefetch, class SlotOf, class OwnerOf>
 void segmentedSlotSum(const SlotView& v, std::size_t from, std::size_t to, SlotOf slot_of, OwnerOf owner_of,
-                      std::size_t begin, BlockSlotSums& out) {
+                      std::size_t begin, BlockSlotSums& out, std::size_t prefetch_before = 0) {
   // The second member's force lanes change sign (an exact flip of the sign
   // bit, off the chain of additions); its arm lane does not.
   const RecordMask sign_bits = kPartner ? RecordMask{INT64_MIN, INT64_MIN, INT64_MIN, 0} : RecordMask{};
@@ -56,8 +76,10 @@ void segmentedSlotSum(const SlotView& v, std::size_t from, std::size_t to, SlotO
   HalfRecord high = {0.0, 0.0};       // a1, a2
   std::size_t previous = SIZE_MAX;    // the particle of the last entry
   static_assert(kPartner || !kHanded, "only partner slots are handed");
+  static_assert(kPartner || !kPrefetch, "only partner slots are asked for ahead");
   const PairResult* h = kHanded ? *v.handed_next : nullptr;
   for (std::size_t q = from; q < to; ++q) {
+    if constexpr (kPrefetch) prefetchPartnerSlot(v, std::min(q + kPartnerPrefetchDistance, prefetch_before - 1));
     const std::size_t m = static_cast<std::size_t>(owner_of(q)) - begin;
     const std::int32_t k = slot_of(q);
     // force[3] then arm[3], contiguous
@@ -89,29 +111,33 @@ inline void copySumsToStarts(BlockSlotSums& out, std::size_t count) {
 // Sums the slots of particles [begin, end) (at most kSlotSumBlock) onto the
 // starting forces the caller wrote into out.sum(i - begin) (arms zero); on
 // return out.sum(i - begin) holds particle i's force and arm sums, the bits of
-// SlotView::accumulate.
+// SlotView::accumulate. With `partner_entries` (the list's count of partner
+// entries, not 0) it asks for the partner slots ahead as it goes; not when
+// it reads handed copies (those lists fit in cache).
 // Always inlined into the gather: g++ 12 left it out of line after an
 // unrelated change (45550f6), which cost the race step on one thread 1.5 %.
 [[gnu::always_inline]] inline void sumSlotsOfBlock(const SlotView& v, std::size_t begin, std::size_t end,
-                                                   BlockSlotSums& out) {
+                                                   BlockSlotSums& out, std::size_t partner_entries = 0) {
   const std::size_t count = end - begin;
   const auto at = [](const std::int32_t* offsets, std::size_t i) { return static_cast<std::size_t>(offsets[i]); };
   // Own slots: slot q belongs to first[q].
   detail::copySumsToStarts(out, count);
-  detail::segmentedSlotSum<false, false>(
+  detail::segmentedSlotSum<false, false, false>(
       v, at(v.row, begin), at(v.row, end), [](std::size_t q) { return static_cast<std::int32_t>(q); },
       [&v](std::size_t q) { return v.first[q]; }, begin, out);
   // Partner slots: entry q is the slot partner_slot[q], whose second member owns it.
   detail::copySumsToStarts(out, count);
-  const auto partners = [&]<bool kHanded> {
-    detail::segmentedSlotSum<true, kHanded>(
+  const auto partners = [&]<bool kHanded, bool kPrefetch> {
+    detail::segmentedSlotSum<true, kHanded, kPrefetch>(
         v, at(v.partner_start, begin), at(v.partner_start, end), [&v](std::size_t q) { return v.partner_slot[q]; },
-        [&v](std::size_t q) { return v.second[v.partner_slot[q]]; }, begin, out);
+        [&v](std::size_t q) { return v.second[v.partner_slot[q]]; }, begin, out, partner_entries);
   };
   if (v.handed_next) {
-    partners.template operator()<true>();
+    partners.template operator()<true, false>();
+  } else if (partner_entries > 0) {
+    partners.template operator()<false, true>();
   } else {
-    partners.template operator()<false>();
+    partners.template operator()<false, false>();
   }
 }
 

@@ -57,33 +57,39 @@ PairList randomPairList(std::size_t n, std::mt19937_64& rng) {
 
 }  // namespace
 
+// Also while asking for the partner slots ahead (kPartnerPrefetchDistance),
+// which must change no bit and, at the list's end, read nothing beyond it
+// (the sanitizer build would tell).
 TEST(SlotSums, EachParticleOfABlockGetsTheBitsOfItsOwnAccumulation) {
   std::mt19937_64 rng(7);
   const std::size_t n = 1000;  // 7 whole blocks and a partial one
   const PairList list = randomPairList(n, rng);
   const SlotView view = list.slots();
   std::size_t checked_rows = 0;
-  for (std::size_t begin = 0; begin < n; begin += kSlotSumBlock) {
-    const std::size_t end = std::min(n, begin + kSlotSumBlock);
-    BlockSlotSums sums;
-    for (std::size_t i = begin; i < end; ++i) {
-      double* s = sums.sum(i - begin);
-      const double start[8] = {0.5 * static_cast<double>(i), -3.0, 1e-7, 0.0, 0.0, 0.0, 0.0, 0.0};
-      std::memcpy(s, start, sizeof start);
-    }
-    sumSlotsOfBlock(view, begin, end, sums);
-    for (std::size_t i = begin; i < end; ++i) {
-      double f[3] = {0.5 * static_cast<double>(i), -3.0, 1e-7}, a[3] = {0.0, 0.0, 0.0};
-      view.accumulate(i, f, a);
-      const double* s = sums.sum(i - begin);
-      for (int c = 0; c < 3; ++c) {
-        EXPECT_EQ(std::memcmp(&s[c], &f[c], sizeof(double)), 0) << "particle " << i << " force " << c;
-        EXPECT_EQ(std::memcmp(&s[3 + c], &a[c], sizeof(double)), 0) << "particle " << i << " arm " << c;
+  for (const std::size_t partner_entries : {std::size_t{0}, list.partner_slot.size()})
+    for (std::size_t begin = 0; begin < n; begin += kSlotSumBlock) {
+      const std::size_t end = std::min(n, begin + kSlotSumBlock);
+      BlockSlotSums sums;
+      for (std::size_t i = begin; i < end; ++i) {
+        double* s = sums.sum(i - begin);
+        const double start[8] = {0.5 * static_cast<double>(i), -3.0, 1e-7, 0.0, 0.0, 0.0, 0.0, 0.0};
+        std::memcpy(s, start, sizeof start);
       }
-      checked_rows += list.row_start[i + 1] > list.row_start[i] && list.partner_start[i + 1] > list.partner_start[i];
+      sumSlotsOfBlock(view, begin, end, sums, partner_entries);
+      for (std::size_t i = begin; i < end; ++i) {
+        double f[3] = {0.5 * static_cast<double>(i), -3.0, 1e-7}, a[3] = {0.0, 0.0, 0.0};
+        view.accumulate(i, f, a);
+        const double* s = sums.sum(i - begin);
+        for (int c = 0; c < 3; ++c) {
+          EXPECT_EQ(std::memcmp(&s[c], &f[c], sizeof(double)), 0)
+              << "particle " << i << " force " << c << ", partner entries " << partner_entries;
+          EXPECT_EQ(std::memcmp(&s[3 + c], &a[c], sizeof(double)), 0)
+              << "particle " << i << " arm " << c << ", partner entries " << partner_entries;
+        }
+        checked_rows += list.row_start[i + 1] > list.row_start[i] && list.partner_start[i + 1] > list.partner_start[i];
+      }
     }
-  }
-  EXPECT_GT(checked_rows, n / 2);  // most particles have slots of both kinds
+  EXPECT_GT(checked_rows, n);  // most particles have slots of both kinds, counted twice
 }
 
 namespace {
