@@ -88,9 +88,9 @@ inline bool segmentedSlotSums(std::size_t n, int threads) {
 }
 
 // Particles from which the gather asks for its partner slots ahead
-// (slot_sums.h). Beyond the L3 the slots of far partners come from memory: 1M
-// particles 3-5 % faster a step for it on a Zen 5; at 128k, whose far slots
-// are still in the L3, 1 thread was 3 % slower (docs/performance.md, "Far partners").
+// (slot_sums.h). Beyond the L3 the slots of far partners come from memory:
+// 512k and 1M particles 3-8 % faster a step for it on a Zen 5; 128k on 1 thread
+// 3 % slower (docs/performance.md, "Far partners beyond the L3").
 inline constexpr std::size_t kPrefetchPartnerSlotsFromParticles = std::size_t{1} << 18;
 
 inline bool prefetchesPartnerSlots(std::size_t n) { return n >= kPrefetchPartnerSlotsFromParticles; }

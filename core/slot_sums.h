@@ -25,9 +25,9 @@ inline constexpr std::size_t kSlotSumBlock = 128;
 // the slot, when asked to (about 27 particles ahead). A partner slot lies in
 // its first member's row, which for a few entries in a hundred is far back
 // along the curve: beyond the L3 each of those loads waited about 100 TSC
-// cycles (docs/performance.md, "Far partners"). Asked for entry by entry,
-// inside the loop, because a burst of requests for the next block's slots
-// did nothing: most of them hit, and the few that would not were lost among them.
+// cycles (docs/performance.md, "Far partners beyond the L3"). Asked for entry
+// by entry, inside the loop: a burst of requests for the next chunk's slots,
+// before its gather, did nothing measurable (why, this VM has no counters to tell).
 inline constexpr std::size_t kPartnerPrefetchDistance = 64;
 
 // Doubles per particle in a sum: (f0, f1, f2, a0) then (a1, a2), force and
