@@ -54,7 +54,6 @@ struct ParticleKernelView {
   const float *ox, *oy, *oz;
   const std::uint32_t* flags;
   SlotView slots;
-  std::size_t count;         // particles
   bool segmented_slot_sums;  // sum the slots with sumSlotsOfBlock, not row by row (rowsOrSegments)
   // The list's partner entries when the segmented sum should ask for partner
   // slots ahead (prefetchesPartnerSlots), else 0.
@@ -273,7 +272,6 @@ inline ParticleKernelView particleKernelView(const PairList& pairs, const BuildP
   v.oz = built_at.refresh_offset[2].data();
   v.flags = p.flags();
   v.slots = pairs.slots();
-  v.count = p.size();
   v.segmented_slot_sums = segmentedSlotSums(p.size(), omp_get_max_threads());
   v.partner_prefetch_entries = prefetchesPartnerSlots(p.size()) ? pairs.partner_slot.size() : 0;
   return v;
