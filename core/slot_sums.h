@@ -2,9 +2,13 @@
 // block's slots (a segmented sum), instead of one short loop per particle:
 // rows of 0 to 6 slots end at random, and once a core holds more particles
 // than its branch predictor can learn the exits of (particle_update.h), each
-// exit costs more than the row's additions. The running sum carries
-// on while consecutive slots belong to the same particle and restarts from
-// the particle's starting value when they do not, by a select, not a branch.
+// exit costs more than the row's additions. Each slot is added to its
+// particle's sum where that sum lies in the block's buffer: consecutive slots
+// of one particle wait on each other's stores (the load is forwarded from the
+// store before it), slots of different particles do not, and no slot needs a
+// select. (The pass until 2026-12-23 kept a running sum in registers and
+// restarted it at each new particle by a select on the entry's owner: about
+// 3 % slower a step on one thread; docs/performance.md.)
 // Each particle's sum runs in the order of SlotView::accumulate (own slots,
 // then partner slots, each ascending), so its bits are the same.
 #pragma once
@@ -34,18 +38,13 @@ inline constexpr std::size_t kPartnerPrefetchDistance = 64;
 // arm as a slot holds them; two lanes unused, so that each sum is aligned.
 inline constexpr std::size_t kSumStride = 8;
 
-// A block's sums, each beside a second copy that a pass reads its starting
-// values from: a pass must not read what it writes, or the select would wait
-// for the store of the previous slot. Side by side rather than in two arrays
-// 8 KiB apart, whose equal low address bits make the CPU hold each load
-// until the store before it resolves (4K aliasing).
+// A block's sums, one aligned line a particle.
 struct BlockSlotSums {
-  alignas(64) double data[2 * kSumStride * kSlotSumBlock];
+  alignas(64) double data[kSumStride * kSlotSumBlock];
 
   // Particle m's force (N) and arm sum (N).
-  double* sum(std::size_t m) { return data + 2 * kSumStride * m; }
-  const double* sum(std::size_t m) const { return data + 2 * kSumStride * m; }
-  const double* start(std::size_t m) const { return sum(m) + kSumStride; }
+  double* sum(std::size_t m) { return data + kSumStride * m; }
+  const double* sum(std::size_t m) const { return data + kSumStride * m; }
 };
 
 namespace detail {
@@ -62,48 +61,26 @@ inline void prefetchPartnerSlot(const SlotView& v, std::size_t q) {
 // arm of) the slot slot_of(q) to the sum of particle owner_of(q) - begin; a
 // partner slot read where SlotView::partnerResult says. With kPrefetch (partner
 // entries only) it asks for the slot kPartnerPrefetchDistance entries on, below
-// entry `prefetch_before`.
-// Entries of one particle are consecutive. A particle's sum starts from its
-// start copy; particles without an entry keep theirs. (Two interleaved
-// ranges, to overlap two chains of additions, were no faster on a Zen 5.)
+// entry `prefetch_before`. Entries of one particle are consecutive.
 template <bool kPartner, bool kHanded, bool kPrefetch, class SlotOf, class OwnerOf>
-void segmentedSlotSum(const SlotView& v, std::size_t from, std::size_t to, SlotOf slot_of, OwnerOf owner_of,
-                      std::size_t begin, BlockSlotSums& out, std::size_t prefetch_before = 0) {
+void addSlotsToSums(const SlotView& v, std::size_t from, std::size_t to, SlotOf slot_of, OwnerOf owner_of,
+                    std::size_t begin, BlockSlotSums& out, std::size_t prefetch_before = 0) {
   // The second member's force lanes change sign (an exact flip of the sign
   // bit, off the chain of additions); its arm lane does not.
   const RecordMask sign_bits = kPartner ? RecordMask{INT64_MIN, INT64_MIN, INT64_MIN, 0} : RecordMask{};
-  Record low = {0.0, 0.0, 0.0, 0.0};  // f0, f1, f2, a0
-  HalfRecord high = {0.0, 0.0};       // a1, a2
-  std::size_t previous = SIZE_MAX;    // the particle of the last entry
   static_assert(kPartner || !kHanded, "only partner slots are handed");
   static_assert(kPartner || !kPrefetch, "only partner slots are asked for ahead");
   const PairResult* h = kHanded ? *v.handed_next : nullptr;
   for (std::size_t q = from; q < to; ++q) {
     if constexpr (kPrefetch) prefetchPartnerSlot(v, std::min(q + kPartnerPrefetchDistance, prefetch_before - 1));
-    const std::size_t m = static_cast<std::size_t>(owner_of(q)) - begin;
     const std::int32_t k = slot_of(q);
     // force[3] then arm[3], contiguous
     const double* r = kHanded ? v.partnerResult(k, h)->force : v.slot[k].force;
-    const std::int64_t same = -static_cast<std::int64_t>(m == previous);
-    const double* s = out.start(m);
-    low = select(RecordMask{} + same, low, loadRecord(s));
-    high = (HalfRecordMask{} + same) ? high : loadHalfRecord(s + 4);
-    low += reinterpret_cast<Record>(reinterpret_cast<RecordMask>(loadRecord(r)) ^ sign_bits);
-    high += loadHalfRecord(r + 4);
-    storeRecord(out.sum(m), low);
-    storeHalfRecord(out.sum(m) + 4, high);
-    previous = m;
+    double* s = out.sum(static_cast<std::size_t>(owner_of(q)) - begin);
+    storeRecord(s, loadRecord(s) + reinterpret_cast<Record>(reinterpret_cast<RecordMask>(loadRecord(r)) ^ sign_bits));
+    storeHalfRecord(s + 4, loadHalfRecord(s + 4) + loadHalfRecord(r + 4));
   }
   if (kHanded) *v.handed_next = h;
-}
-
-// Each sum into its start copy.
-inline void copySumsToStarts(BlockSlotSums& out, std::size_t count) {
-  for (std::size_t m = 0; m < count; ++m) {
-    double* s = out.sum(m);
-    storeRecord(s + kSumStride, loadRecord(s));
-    storeRecord(s + kSumStride + 4, loadRecord(s + 4));
-  }
 }
 
 }  // namespace detail
@@ -118,17 +95,14 @@ inline void copySumsToStarts(BlockSlotSums& out, std::size_t count) {
 // unrelated change (45550f6), which cost the race step on one thread 1.5 %.
 [[gnu::always_inline]] inline void sumSlotsOfBlock(const SlotView& v, std::size_t begin, std::size_t end,
                                                    BlockSlotSums& out, std::size_t partner_entries = 0) {
-  const std::size_t count = end - begin;
   const auto at = [](const std::int32_t* offsets, std::size_t i) { return static_cast<std::size_t>(offsets[i]); };
   // Own slots: slot q belongs to first[q].
-  detail::copySumsToStarts(out, count);
-  detail::segmentedSlotSum<false, false, false>(
+  detail::addSlotsToSums<false, false, false>(
       v, at(v.row, begin), at(v.row, end), [](std::size_t q) { return static_cast<std::int32_t>(q); },
       [&v](std::size_t q) { return v.first[q]; }, begin, out);
   // Partner slots: entry q is the slot partner_slot[q], whose second member owns it.
-  detail::copySumsToStarts(out, count);
   const auto partners = [&]<bool kHanded, bool kPrefetch> {
-    detail::segmentedSlotSum<true, kHanded, kPrefetch>(
+    detail::addSlotsToSums<true, kHanded, kPrefetch>(
         v, at(v.partner_start, begin), at(v.partner_start, end), [&v](std::size_t q) { return v.partner_slot[q]; },
         [&v](std::size_t q) { return v.second[v.partner_slot[q]]; }, begin, out, partner_entries);
   };
