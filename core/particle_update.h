@@ -54,7 +54,7 @@ struct ParticleKernelView {
   const float *ox, *oy, *oz;
   const std::uint32_t* flags;
   SlotView slots;
-  bool segmented_slot_sums;  // sum the slots with sumSlotsOfBlock, not row by row (rowsOrSegments)
+  bool segmented_slot_sums;  // sum the slots with sumSlotsOfBlock, not row by row (segmentedSlotSums)
   // The list's partner entries when the segmented sum should ask for partner
   // slots ahead (prefetchesPartnerSlots), else 0.
   std::size_t partner_prefetch_entries;
@@ -77,13 +77,17 @@ struct ParticleKernelView {
 // particles per core (the cyclic case of 12k spheres on 2 threads was 8 %
 // faster row by row; on 1 thread, 12k a core, 12 % slower, 40.2 s against
 // 35.3 s; the race's 15k on 2 threads faster row by row, its 30k slower).
-// Beyond that the segmented sum wins.
+// Beyond that the segmented sum wins, in every build since its slots are
+// added in place (slot_sums.h; 2026-12-23, on a Zen 5: 2048 and 4096 a thread
+// slower at 8k and in the NGI device on 2 threads; the portable build's 15k
+// and 30k step 13-14 % faster segmented on 1 thread, where until then it
+// summed row by row at every size).
 // Both give the same bits, so the choice never changes a result.
 inline constexpr std::size_t kRowGatherParticlesPerThread = 8192;
 
 // Whether the gather should use the segmented slot sums for n particles on `threads` threads.
 inline bool segmentedSlotSums(std::size_t n, int threads) {
-  return kRecordInOneRegister && n > kRowGatherParticlesPerThread * static_cast<std::size_t>(std::max(threads, 1));
+  return n > kRowGatherParticlesPerThread * static_cast<std::size_t>(std::max(threads, 1));
 }
 
 // Particles from which the gather asks for its partner slots ahead
@@ -150,9 +154,7 @@ void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wa
     if (entries > 0)
       for (std::size_t i = begin; i < end; ++i) wall_inputs(i);
   } else {
-    // Row by row: the same bits (without AVX always, as there the segmented
-    // sum's selects cost more than the branches: +103 M instructions in the
-    // perf gate's 30 steps).
+    // Row by row: the same bits.
     for (std::size_t i = begin; i < end; ++i) {
       double fs[3] = {mass[i] * gx, mass[i] * gy, mass[i] * gz}, as[3] = {0.0, 0.0, 0.0};
       v.slots.accumulate(i, fs, as);
