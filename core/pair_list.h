@@ -15,13 +15,13 @@
 #include <Eigen/Core>
 #include <atomic>
 #include <cstdint>
+#include <cstring>
 #include <span>
 #include <vector>
 
 #include "aligned_vector.h"
 #include "cell_grid.h"
 #include "particle_store.h"
-#include "record_math.h"
 
 namespace dem {
 
@@ -59,22 +59,25 @@ struct SlotView {
 
   // Adds particle i's pair forces to f (N) and their arms to a (N; times the
   // radius: torque), own slots first, then partner slots, each ascending.
-  // A slot is read as a record (f0, f1, f2, a0) and a half record (a1, a2),
-  // as the segmented sum reads it (slot_sums.h); each component is still
-  // summed in slot order, so the bits are those of a sum component by
-  // component. (Three pairs of doubles instead were 2 % slower on a Zen 5.)
+  // A slot is read as three pairs of doubles, (f0, f1), (f2, a0), (a1, a2);
+  // each component is still summed in slot order, so the bits are those of
+  // a sum component by component.
   void accumulate(std::size_t i, double f[3], double a[3]) const {
-    Record low = {f[0], f[1], f[2], a[0]};
-    HalfRecord high = {a[1], a[2]};
+    using Two = double __attribute__((vector_size(16)));
+    Two s01 = {f[0], f[1]}, s2a0 = {f[2], a[0]}, sa12 = {a[1], a[2]};
+    const auto load = [](const double* p) {
+      Two t;
+      std::memcpy(&t, p, sizeof t);
+      return t;
+    };
     for (std::int32_t k = row[i]; k < row[i + 1]; ++k) {
       const double* r = slot[k].force;  // force[3] then arm[3], contiguous
-      low += loadRecord(r), high += loadHalfRecord(r + 4);
+      s01 += load(r), s2a0 += load(r + 2), sa12 += load(r + 4);
     }
-    // As second member: minus the force (its sign bit flipped), plus the arm.
-    const RecordMask force_signs = {INT64_MIN, INT64_MIN, INT64_MIN, 0};
+    // As second member: minus the force, plus the arm.
+    const Two minus = {-1.0, -1.0}, minus_plus = {-1.0, 1.0};
     const auto subtract = [&](const double* r) {
-      low += reinterpret_cast<Record>(reinterpret_cast<RecordMask>(loadRecord(r)) ^ force_signs);
-      high += loadHalfRecord(r + 4);
+      s01 += minus * load(r), s2a0 += minus_plus * load(r + 2), sa12 += load(r + 4);
     };
     if (handed_next) {
       const PairResult* h = *handed_next;
@@ -84,8 +87,8 @@ struct SlotView {
     } else {
       for (std::int32_t s = partner_start[i]; s < partner_start[i + 1]; ++s) subtract(slot[partner_slot[s]].force);
     }
-    f[0] = low[0], f[1] = low[1], f[2] = low[2];
-    a[0] = low[3], a[1] = high[0], a[2] = high[1];
+    f[0] = s01[0], f[1] = s01[1], f[2] = s2a0[0];
+    a[0] = s2a0[1], a[1] = sa12[0], a[2] = sa12[1];
   }
 };
 
