@@ -78,10 +78,10 @@ struct ParticleKernelView {
 // faster row by row; on 1 thread, 12k a core, 12 % slower, 40.2 s against
 // 35.3 s; the race's 15k on 2 threads faster row by row, its 30k slower).
 // Beyond that the segmented sum wins, in every build since its slots are
-// added in place (slot_sums.h; 2026-12-23, on a Zen 5: 2048 and 4096 a thread
-// slower at 8k and in the NGI device on 2 threads; the portable build's 15k
-// and 30k step 13-14 % faster segmented on 1 thread, where until then it
-// summed row by row at every size).
+// added in place (slot_sums.h). Measured then on a Zen 5: a threshold of
+// 4096 or 2048 made 8k and the NGI device on 2 threads slower; the portable
+// build, which until then summed row by row at every size, ran the race's
+// 15k and 30k step 13-14 % faster on 1 thread segmented.
 // Both give the same bits, so the choice never changes a result.
 inline constexpr std::size_t kRowGatherParticlesPerThread = 8192;
 

@@ -8,7 +8,7 @@
 // store before it), slots of different particles do not, and no slot needs a
 // select. (The pass until 2026-12-23 kept a running sum in registers and
 // restarted it at each new particle by a select on the entry's owner: its
-// race step 4-5 % slower on one thread, its particle pass 11 %;
+// race step 4-5 % slower on one thread, its particle pass 12 %;
 // docs/performance.md, "Slot sums added in place".)
 // Each particle's sum runs in the order of SlotView::accumulate (own slots,
 // then partner slots, each ascending), so its bits are the same.
