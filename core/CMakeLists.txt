@@ -3,6 +3,7 @@ add_library(dem_core
   health.cpp
   measurements.cpp
   pair_list.cpp
+  parallel.cpp
   particle_store.cpp
   region.cpp
   state_stream.cpp

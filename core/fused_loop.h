@@ -55,7 +55,16 @@ class HandOverChoice {
   Times with_, without_;
 };
 
-// The fused step's loop (fused_step.h): its split of the particle blocks;
+// Steps whose times the fused step's split sums before it moves the cut
+// between the threads (BlockSplit). On a Zen 5 whose cores were 300-390 ns
+// apart a round trip, a split learning from every step moved its cut back and
+// forth about once in twelve steps at 15k spheres, and each move cost that
+// step 40-80 us (the moved chunks' lines fetched from the other core, the
+// handed slots found again); learning from 16 steps at a time it settles
+// within a chunk of the balance (docs/performance.md, "The cut at whole chunks").
+inline constexpr int kFusedSplitPeriod = 16;
+
+// The fused step's loop (fused_step.h): its split of the particle chunks;
 // each thread's runs of rows that reach a later thread's particles, and its
 // handed results (handed_results.h), both kept while the force list and the
 // thread's range stay; each thread's signs that it has found its handed slots
@@ -69,7 +78,7 @@ struct FusedLoop {
   struct alignas(64) Done {  // a cache line each: threads poll the others'
     std::uint64_t call = 0;
   };
-  BlockSplit split;
+  BlockSplit split{kFusedSplitPeriod};  // of the chunks (parallel.h's kChunkSize)
   HandOverChoice hand_over;
   std::vector<Reaching> reaching;        // [thread]
   std::vector<HandedResults> handed;     // [thread]: the copies of earlier threads' slots it gathers

@@ -86,8 +86,11 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
   const std::int32_t* row = pairs.row_start.data();
   const std::int32_t* second = pairs.second.data();
   const std::size_t n = p.size();
-  const std::size_t blocks = blockCount(n);
-  wall_contacts.prepareBlockTotals(blocks, walls.size());
+  // The threads' ranges are cut at whole chunks, finer than blocks: a block
+  // of the race's 15k spheres was 7 % of a thread's step on 2 threads, so a
+  // cut at blocks left the threads up to that far apart.
+  const std::size_t chunks = chunkCount(n);
+  wall_contacts.prepareChunkTotals(chunks, walls.size());
   const int threads = omp_get_max_threads();
   loop.prepare(threads);
   const std::uint64_t call = ++loop.calls;
@@ -102,10 +105,14 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     const int t = omp_get_thread_num(), team = omp_get_num_threads();
     const double start = omp_get_wtime();
     double waited = 0.0;
-    std::size_t first_block = 0, last_block = 0;
-    loop.split.range(t, team, blocks, first_block, last_block);
-    const std::size_t range_begin = std::min(n, first_block * kBlockSize);
-    const std::size_t range_end = std::min(n, last_block * kBlockSize);
+    std::size_t first_chunk = 0, last_chunk = 0;
+    loop.split.range(t, team, chunks, first_chunk, last_chunk);
+    const std::size_t range_begin = std::min(n, first_chunk * kChunkSize);
+    const std::size_t range_end = std::min(n, last_chunk * kChunkSize);
+    // The range's blocks, counted from its beginning (the last one shorter).
+    const std::size_t blocks = (range_end - range_begin + kBlockSize - 1) / kBlockSize;
+    const auto blockBegin = [&](std::size_t b) { return range_begin + b * kBlockSize; };
+    const auto blockEnd = [&](std::size_t b) { return std::min(range_end, blockBegin(b) + kBlockSize); };
     const auto pairRows = [&](std::size_t begin, std::size_t end) {
       if (begin < end)
         detail::pairBlock(law, pv, motion.dt, static_cast<std::size_t>(row[begin]), static_cast<std::size_t>(row[end]));
@@ -161,12 +168,12 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     bool may_move = t == 0;
     PassDisplacement travel;
     auto next_early = early.begin();
-    std::size_t pairs_next = first_block, move_next = first_block;
-    while (move_next < last_block) {
+    std::size_t pairs_next = 0, move_next = 0;
+    while (move_next < blocks) {
       if (!may_move) may_move = earlierDone();
-      if (pairs_next < last_block && (pairs_next == move_next || !may_move)) {
+      if (pairs_next < blocks && (pairs_next == move_next || !may_move)) {
         // The block's rows not computed early.
-        const std::size_t begin = pairs_next * kBlockSize, end = std::min(n, begin + kBlockSize);
+        const std::size_t begin = blockBegin(pairs_next), end = blockEnd(pairs_next);
         std::size_t from = begin;
         while (next_early != early.end() && next_early->first < end) {
           pairRows(from, std::max(from, next_early->first));
@@ -177,7 +184,7 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
         pairRows(from, end);
         ++pairs_next;
       } else if (may_move) {
-        const std::size_t begin = move_next * kBlockSize, end = std::min(n, begin + kBlockSize);
+        const std::size_t begin = blockBegin(move_next), end = blockEnd(move_next);
         travel = travel.larger(detail::particleBlock(law, motion, walls, wall_contacts, own_view, begin, end));
         ++move_next;
       } else {
@@ -198,7 +205,7 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     }
   }
   if (threads > 1 && timed) {
-    loop.split.rebalance(threads, blocks);
+    loop.split.rebalance(threads, chunks);
     if (may_hand_over) loop.hand_over.record(call, omp_get_wtime() - call_start);
   }
   PassDisplacement travel;

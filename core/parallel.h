@@ -22,15 +22,32 @@ inline constexpr std::size_t kBlockSize = 512;
 
 inline std::size_t blockCount(std::size_t n) { return (n + kBlockSize - 1) / kBlockSize; }
 
+// Particles per chunk of the particle pass (particle_update.h): small enough
+// that their forces stay in L1 between its two loops. The fused step cuts the
+// threads' ranges at whole chunks, and the walls' totals are summed per chunk,
+// so that neither depends on where the cut lies.
+inline constexpr std::size_t kChunkSize = 128;
+static_assert(kBlockSize % kChunkSize == 0, "a block holds whole chunks");
+
+inline std::size_t chunkCount(std::size_t n) { return (n + kChunkSize - 1) / kChunkSize; }
+
 // Which thread runs which blocks of a loop that runs every step: one
 // contiguous range per thread (a thread keeps its particles' data in its own
 // cache from step to step), sized from how fast each thread got through its
-// range last time. Threads that share the work unevenly (walls on one side of
-// a specimen, a core shared with another machine) so wait less for each other.
-// The split decides only where a block runs, never what it computes or the
-// order partial results combine in: the bits do not depend on it.
+// range in the last runs. Threads that share the work unevenly (walls on one
+// side of a specimen, a core shared with another machine) so wait less for
+// each other. The split decides only where a block runs, never what it
+// computes or the order partial results combine in: the bits do not depend on it.
 class BlockSplit {
  public:
+  // A split learns from the summed times of up to `period` runs at a time,
+  // and stays as it is in between: moving the cut costs a run the lines of
+  // the blocks that change thread, so a split that follows every run's jitter
+  // can lose more than it gains (fused_loop.h). The first periods are
+  // shorter, 1, 2, 4, ... runs, so that a new split still learns at once
+  // from the first run how far the even split was off.
+  explicit BlockSplit(int period = 1) : period_(std::max(period, 1)) {}
+
   // Thread t's blocks, [first, last), of `blocks` for `threads` threads.
   void range(int t, int threads, std::size_t blocks, std::size_t& first, std::size_t& last) const {
     if (static_cast<int>(cut_.size()) != threads + 1 || blocks_ != blocks) {
@@ -44,47 +61,29 @@ class BlockSplit {
   void record(int t, double seconds) { seconds_[static_cast<std::size_t>(t)] = seconds; }
   // Before a run on `threads` threads: room for their times.
   void prepare(int threads) {
-    if (static_cast<int>(seconds_.size()) != threads) seconds_.assign(static_cast<std::size_t>(threads), 0.0);
-  }
-  // After the run: the next split gives each thread blocks in proportion to
-  // its speed, blended with the last split so that one slow step does not
-  // throw the split about.
-  void rebalance(int threads, std::size_t blocks) {
-    std::vector<std::size_t>& had = had_;  // a member: no allocation in the step
-    had.resize(static_cast<std::size_t>(threads) + 1);
-    for (int t = 0; t < threads; ++t) range(t, threads, blocks, had[static_cast<std::size_t>(t)], had[t + 1u]);
-    if (blocks == 0) return;
-    double total_rate = 0.0;
-    int timed = 0;
-    rate_.resize(static_cast<std::size_t>(threads));
-    for (std::size_t t = 0; t < rate_.size(); ++t) {
-      const double count = static_cast<double>(had[t + 1] - had[t]);
-      rate_[t] = seconds_[t] > 0.0 && count > 0.0 ? count / seconds_[t] : 0.0;
-      total_rate += rate_[t];
-      timed += rate_[t] > 0.0;
+    if (static_cast<int>(seconds_.size()) != threads) {
+      seconds_.assign(static_cast<std::size_t>(threads), 0.0);
+      summed_.assign(static_cast<std::size_t>(threads), 0.0);
+      summed_runs_ = 0, this_period_ = 1;
     }
-    // A thread with no blocks, or too fast to time, counts as the mean of the others.
-    if (timed == 0 || !std::isfinite(total_rate)) return;
-    const double mean_rate = total_rate / timed;
-    total_rate = 0.0;
-    for (double& r : rate_) total_rate += (r = r > 0.0 ? r : mean_rate);
-    cut_.resize(static_cast<std::size_t>(threads) + 1);
-    double share_sum = 0.0;
-    cut_[0] = 0;
-    for (std::size_t t = 0; t < rate_.size(); ++t) {
-      const double was = static_cast<double>(had[t + 1] - had[t]) / static_cast<double>(blocks);
-      share_sum += 0.5 * was + 0.5 * rate_[t] / total_rate;
-      cut_[t + 1] = std::min(blocks, static_cast<std::size_t>(share_sum * static_cast<double>(blocks) + 0.5));
-    }
-    cut_.back() = blocks;
-    blocks_ = blocks;
   }
+  // After the run: at the end of each period, the next split gives each
+  // thread blocks in proportion to its speed over the period, blended with
+  // the last split so that one slow period does not throw the split about.
+  // Out of line: inlined into every loop that splits, its code tipped g++'s
+  // inlining of the step's gather (a 3 % slower step at 1M).
+  void rebalance(int threads, std::size_t blocks);
 
  private:
   std::vector<std::size_t> cut_;  // threads + 1 block boundaries, or empty: an even split
   std::size_t blocks_ = 0;        // the block count cut_ was made for
   std::vector<double> seconds_, rate_;
   std::vector<std::size_t> had_;  // the split of the last run
+  int period_;
+  std::vector<double> summed_;     // [thread]: its seconds so far in this period
+  int summed_runs_ = 0;            // runs summed so far in this period
+  int this_period_ = 1;            // runs this period sums (doubling up to period_)
+  std::size_t summed_blocks_ = 0;  // the block count they ran
 };
 
 // A loop the step runs every time: its split between the threads, and room

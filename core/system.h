@@ -229,6 +229,7 @@ class System {
   SteadyLoop<> pair_loop_;
   SteadyLoop<PassDisplacement> particle_loop_;
   FusedLoop fused_loop_;
+  std::vector<WallTotals> wall_sums_;                // reduceWallForces' running sums (not state: rewritten each step)
   StepSchedule schedule_ = StepSchedule::Automatic;  // a choice of schedule, not state: same bits either way
   double travel_before_refresh_ = 0.0;
   double auto_dt_safety_ = 0.0;  // > 0: automatic time step

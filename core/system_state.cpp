@@ -30,15 +30,15 @@ static_assert(sizeof(LinearSpringParams) == 56, "LinearSpringParams changed: sav
 static_assert(sizeof(PairList) == 176, "PairList changed: save and load the new array below");
 static_assert(sizeof(WallContactList) == 312, "WallContactList changed: save and load the new array below");
 static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save and load the new array below");
-// (pair_loop_, particle_loop_ and fused_loop_ are not saved: a split of the
+// (pair_loop_, particle_loop_, fused_loop_ and wall_sums_ are not saved: a split of the
 // work between threads and whether to hand results over, learnt again in a
 // few steps; nor is schedule_, an order of the work. Neither has any effect
 // on the results. PairList::serial
 // is not saved either: a loaded list is a new list, with a new serial; nor
-// WallContactList::block_totals, rewritten by every pass before it is read;
+// WallContactList::chunk_totals, rewritten by every pass before it is read;
 // nor displacement_known_, step_travel_, watch_ and displacement_measures_:
 // when the step measures the displacement changes no bit (displacement_watch.h).)
-static_assert(sizeof(System) == 1760,
+static_assert(sizeof(System) == 1928,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 

@@ -58,12 +58,13 @@ struct WallContactList {
   AlignedVector<double> moment[3];
   AlignedVector<double> stiffness;
   AlignedVector<double> normal_force;  // N, pressing on the wall
-  // What each block of particles' contacts (parallel.h's blocks) did to each
-  // wall, summed in entry order by the particle pass: System sums them in
-  // block order, so the walls' totals are summed in parallel and still in an
-  // order that does not depend on the threads. Block b's totals for wall w
-  // are block_totals[b * walls + w]; rewritten at every pass, never saved.
-  std::vector<WallTotals> block_totals;
+  // What each chunk of particles' contacts (parallel.h's kChunkSize) did to
+  // each wall, summed in entry order by the particle pass: System sums them in
+  // chunk order, so the walls' totals are summed in parallel and still in an
+  // order that depends neither on the threads nor on where their ranges are
+  // cut. Chunk c's totals for wall w are chunk_totals[c * walls + w];
+  // rewritten at every pass, never saved.
+  std::vector<WallTotals> chunk_totals;
   // For each wall, the least surface clearance (m) at this list's build of
   // its candidates left out of it (+inf when it left none out): until the
   // wall and a particle together move that far, no left-out candidate can
@@ -72,9 +73,9 @@ struct WallContactList {
   std::vector<double> least_clearance;
 
   std::size_t size() const { return wall.size(); }
-  // Room for the totals of `blocks` blocks on `walls` walls (allocates only when either changes).
-  void prepareBlockTotals(std::size_t blocks, std::size_t walls) {
-    if (block_totals.size() != blocks * walls) block_totals.assign(blocks * walls, WallTotals{});
+  // Room for the totals of `chunks` chunks on `walls` walls (allocates only when either changes).
+  void prepareChunkTotals(std::size_t chunks, std::size_t walls) {
+    if (chunk_totals.size() != chunks * walls) chunk_totals.assign(chunks * walls, WallTotals{});
   }
   // The wall indices of particle i's entries.
   std::span<const std::int32_t> row(std::size_t i) const {

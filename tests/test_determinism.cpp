@@ -245,6 +245,40 @@ TEST(BlockSplit, GivesTheFasterThreadMoreBlocks) {
   EXPECT_EQ(last, 30u);
 }
 
+// A split with a period learns from the summed times of its runs, once a
+// period, the first periods 1, 2, 4, ... runs long: it does not follow each
+// run's jitter, and yet learns at once from the first run.
+TEST(BlockSplit, WithAPeriodLearnsFromTheSummedRunsOfEachPeriod) {
+  BlockSplit split(4);
+  split.prepare(2);
+  std::size_t first = 0, last = 0;
+  const auto cut = [&] {
+    split.range(0, 2, 100, first, last);
+    return last;
+  };
+  const auto run = [&](double seconds0, double seconds1) {
+    split.record(0, seconds0);
+    split.record(1, seconds1);
+    split.rebalance(2, 100);
+  };
+  // The first period is one run: as without a period.
+  run(2.0, 1.0);
+  EXPECT_EQ(cut(), 42u);
+  // The second is two: the first of them changes nothing, however uneven.
+  run(1.0, 1.0);
+  EXPECT_EQ(cut(), 42u);
+  // The second learns from both: 42 blocks in 4 s, 58 in 2 s.
+  run(3.0, 1.0);
+  EXPECT_EQ(cut(), 34u);  // 0.5 * 0.42 + 0.5 * (42 / 4) / (42 / 4 + 58 / 2) = 0.343
+  // From then on four runs (the period): three change nothing.
+  for (int r = 0; r < 3; ++r) {
+    run(1.0, 5.0);
+    EXPECT_EQ(cut(), 34u) << "run " << r;
+  }
+  run(1.0, 5.0);
+  EXPECT_GT(cut(), 34u);
+}
+
 // However the split moves, every block runs exactly once per loop.
 TEST(BlockSplit, EveryBlockRunsOncePerLoop) {
   omp_set_num_threads(2);
