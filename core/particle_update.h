@@ -110,12 +110,13 @@ struct BlockForces {
 
 // Gathers the force and torque on every particle of [begin, end), at most
 // kChunkSize, from its pair slots (in a fixed order, slot_sums.h) and then its
-// wall contacts (wall_forces.h), into `out` (index i - begin); adds what its
-// wall contacts do to each wall to wall_totals (one for each wall).
+// wall contacts (wall_forces.h), into `out` (index i - begin); writes what its
+// wall contacts do to each wall into the chunk's wall_totals (one for each
+// wall; wall_touched marks those written).
 template <class Law>
 void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wall> walls, WallContactList& wc,
                   const ParticleKernelView& v, std::size_t begin, std::size_t end, BlockForces& out,
-                  WallTotals* wall_totals) {
+                  WallTotals* wall_totals, std::uint8_t* wall_touched) {
   static_assert(kChunkSize <= kSlotSumBlock);
   // Locals, so that the stores to `out` cannot be taken to change them.
   const double *mass = v.mass, *pos = v.pos;
@@ -161,10 +162,15 @@ void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wa
       wall_inputs(i);
     }
   }
+  // Only the walls a chunk's entries reach get its totals, marked in
+  // wall_touched (System::reduceWallForces skips the others, and chunks with
+  // no entries): zeroing every chunk's totals for every wall cost the 1M step
+  // about 3 %, and the NGI device (a wall a ring) 2 %, on a Zen 5.
   if (entries == 0) return;
   wallEntryForces(law, motion.dt, wc, batch);
   addWallEntryForces(batch, out.force, out.torque);
-  addToWallTotals(wc, batch, wall_totals);
+  std::fill(wall_touched, wall_touched + walls.size(), std::uint8_t{0});
+  addToWallTotals(wc, batch, wall_totals, wall_touched);
 }
 
 // The record of a velocity after one step of PFC local damping
@@ -251,11 +257,8 @@ PassDisplacement particleBlock(const Law& law, const MotionParams motion, std::s
   PassDisplacement travel;
   for (std::size_t b = begin; b < end; b += kChunkSize) {
     const std::size_t e = std::min(end, b + kChunkSize);
-    // Only a chunk with wall contact entries has totals (System::reduceWallForces
-    // skips the others): zeroing every chunk's cost the 1M step about 3 % on a Zen 5.
-    WallTotals* wall_totals = wc.chunk_totals.data() + b / kChunkSize * walls.size();
-    if (wc.row_start[b] != wc.row_start[e]) std::fill(wall_totals, wall_totals + walls.size(), WallTotals{});
-    gatherForces(law, motion, walls, wc, v, b, e, forces, wall_totals);
+    const std::size_t at = b / kChunkSize * walls.size();
+    gatherForces(law, motion, walls, wc, v, b, e, forces, wc.chunk_totals.data() + at, wc.chunk_touched.data() + at);
     travel = travel.larger(advanceParticles(motion, v, forces, b, e));
   }
   return travel;

@@ -212,6 +212,7 @@ void System::rebuild() {
   WallContactList fresh_walls;
   buildWallContactList(particles_, walls_, wall_candidates_, forceGap(), h, new_to_old, wall_contacts_, fresh_walls);
   fresh_walls.chunk_totals.swap(wall_contacts_.chunk_totals);  // scratch: sized for the walls and chunks
+  fresh_walls.chunk_touched.swap(wall_contacts_.chunk_touched);
   wall_contacts_ = std::move(fresh_walls);
 
   built_at_.reset(particles_);
@@ -254,6 +255,7 @@ void System::refreshForceList() {
   buildWallContactList(particles_, walls_, wall_candidates_, forceGap(), historySize(law_), {}, wall_contacts_,
                        fresh_walls);
   fresh_walls.chunk_totals.swap(wall_contacts_.chunk_totals);
+  fresh_walls.chunk_touched.swap(wall_contacts_.chunk_touched);
   wall_contacts_ = std::move(fresh_walls);
   for (Wall& w : walls_) w.travel_since_refresh = 0.0;
   max_displacement2_ = 0.0;
@@ -264,18 +266,22 @@ void System::refreshForceList() {
 void System::reduceWallForces() {
   // Chunk totals in chunk order (each summed in entry order by the particle
   // pass, wall_forces.h): the order is fixed whatever the threads. Chunks
-  // with no wall contact entries add nothing and are skipped: in a specimen
-  // most chunks lie inside, away from the walls.
+  // with no wall contact entries, and the walls a chunk's entries do not
+  // reach, add zero and are skipped (a sum that starts at +0 never becomes
+  // -0, so adding +0 changes no bit): in a specimen most chunks lie inside,
+  // away from the walls, and most of the others reach one or two.
   const std::size_t count = walls_.size();
   const std::vector<WallTotals>& totals = wall_contacts_.chunk_totals;
   const std::size_t chunks = count == 0 ? 0 : totals.size() / count, n = particles_.size();
   const std::int32_t* entries = wall_contacts_.row_start.data();
+  const std::uint8_t* touched = wall_contacts_.chunk_touched.data();
   std::vector<WallTotals>& sums = wall_sums_;  // a member: no allocation in the step
   sums.assign(count, WallTotals{});
   for (std::size_t c = 0; c < chunks; ++c) {
     const std::size_t begin = c * kChunkSize, end = std::min(n, begin + kChunkSize);
     if (entries[begin] == entries[end]) continue;
-    for (std::size_t w = 0; w < count; ++w) sums[w] += totals[c * count + w];
+    for (std::size_t w = 0; w < count; ++w)
+      if (touched[c * count + w]) sums[w] += totals[c * count + w];
   }
   for (std::size_t w = 0; w < count; ++w) {
     const WallTotals& sum = sums[w];
@@ -400,7 +406,7 @@ std::vector<MemoryPart> System::memoryBreakdown() const {
   for (const auto& h : pairs_.history) history += bytesOf(h);
   wall_contacts += bytesOf(wall_contacts_.row_start) + bytesOf(wall_contacts_.wall) +
                    bytesOf(wall_contacts_.stiffness) + bytesOf(wall_contacts_.normal_force) +
-                   bytesOf(wall_contacts_.chunk_totals);
+                   bytesOf(wall_contacts_.chunk_totals) + bytesOf(wall_contacts_.chunk_touched);
   for (const auto& h : wall_contacts_.history) wall_contacts += bytesOf(h);
   wall_contacts += bytesOf(wall_candidates_.particle) + bytesOf(wall_candidates_.wall);
   std::size_t handed_results = 0;

@@ -28,17 +28,18 @@ static_assert(sizeof(SystemParams) == 64, "SystemParams changed: save and load t
 static_assert(sizeof(MotionParams) == 40, "MotionParams changed: save and load the new field below");
 static_assert(sizeof(LinearSpringParams) == 56, "LinearSpringParams changed: save and load the new field below");
 static_assert(sizeof(PairList) == 176, "PairList changed: save and load the new array below");
-static_assert(sizeof(WallContactList) == 312, "WallContactList changed: save and load the new array below");
+static_assert(sizeof(WallContactList) == 336, "WallContactList changed: save and load the new array below");
 static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save and load the new array below");
-// (pair_loop_, particle_loop_, fused_loop_ and wall_sums_ are not saved: a split of the
+// (pair_loop_, particle_loop_ and fused_loop_ are not saved: a split of the
 // work between threads and whether to hand results over, learnt again in a
-// few steps; nor is schedule_, an order of the work. Neither has any effect
+// few steps; nor is schedule_, an order of the work, nor wall_sums_, the
+// scratch of reduceWallForces. Neither has any effect
 // on the results. PairList::serial
 // is not saved either: a loaded list is a new list, with a new serial; nor
-// WallContactList::chunk_totals, rewritten by every pass before it is read;
+// WallContactList::chunk_totals and chunk_touched, rewritten by every pass before they are read;
 // nor displacement_known_, step_travel_, watch_ and displacement_measures_:
 // when the step measures the displacement changes no bit (displacement_watch.h).)
-static_assert(sizeof(System) == 1928,
+static_assert(sizeof(System) == 1952,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 

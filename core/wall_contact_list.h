@@ -63,8 +63,11 @@ struct WallContactList {
   // chunk order, so the walls' totals are summed in parallel and still in an
   // order that depends neither on the threads nor on where their ranges are
   // cut. Chunk c's totals for wall w are chunk_totals[c * walls + w];
-  // rewritten at every pass, never saved.
+  // rewritten at every pass, never saved. chunk_touched[c * walls + w] is 1
+  // where chunk c has entries on wall w (its totals written), 0 where not, in
+  // the chunks with any entries; a chunk without is left as it was.
   std::vector<WallTotals> chunk_totals;
+  std::vector<std::uint8_t> chunk_touched;
   // For each wall, the least surface clearance (m) at this list's build of
   // its candidates left out of it (+inf when it left none out): until the
   // wall and a particle together move that far, no left-out candidate can
@@ -76,6 +79,7 @@ struct WallContactList {
   // Room for the totals of `chunks` chunks on `walls` walls (allocates only when either changes).
   void prepareChunkTotals(std::size_t chunks, std::size_t walls) {
     if (chunk_totals.size() != chunks * walls) chunk_totals.assign(chunks * walls, WallTotals{});
+    if (chunk_touched.size() != chunks * walls) chunk_touched.assign(chunks * walls, 0);
   }
   // The wall indices of particle i's entries.
   std::span<const std::int32_t> row(std::size_t i) const {

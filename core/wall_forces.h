@@ -267,14 +267,16 @@ inline void addWallEntryForces(const WallEntryBatch& batch, double* force, doubl
 }
 
 // What the batch's entries do to their walls, added to `totals` (one for
-// each wall): each run of consecutive entries on one wall summed in entry
+// each wall; touched[w] says whether totals[w] is written yet, and is set
+// here): each run of consecutive entries on one wall summed in entry
 // order in registers, then added to its wall's total. Adding every entry to
 // the totals in memory instead chains each addition to the store of the one
 // before (and the compiler's wider loads of those totals fail to forward
 // from the stores), which cost more than the serial sum it replaced.
 // Entries that do not touch hold exact zeros; selecting zero for them keeps
 // a sum of non-numbers out and needs no branch on which candidates touch.
-inline void addToWallTotals(const WallContactList& wc, const WallEntryBatch& batch, WallTotals* totals) {
+inline void addToWallTotals(const WallContactList& wc, const WallEntryBatch& batch, WallTotals* totals,
+                            std::uint8_t* touched) {
   using C = WallEntryBatch;
   const double *fx = batch.column(C::kWallForceX), *fy = batch.column(C::kWallForceY),
                *fz = batch.column(C::kWallForceZ);
@@ -297,6 +299,9 @@ inline void addToWallTotals(const WallContactList& wc, const WallEntryBatch& bat
       run.normal_force += touching ? normal_force[k] : 0.0;
       run.contacts += touching ? 1.0 : 0.0;
     }
+    // A wall's first run in the chunk starts its total (as zero plus the run:
+    // the bits a zeroed total would get), and marks it written.
+    if (!touched[w]) totals[w] = WallTotals{}, touched[w] = 1;
     totals[w] += run;
   }
 }
