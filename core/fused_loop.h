@@ -58,10 +58,11 @@ class HandOverChoice {
 // Steps whose times the fused step's split sums before it moves the cut
 // between the threads (BlockSplit). On a Zen 5 whose cores were 300-390 ns
 // apart a round trip, a split learning from every step moved its cut back and
-// forth about once in twelve steps at 15k spheres, and each move cost that
-// step 40-80 us (the moved chunks' lines fetched from the other core, the
-// handed slots found again); learning from 16 steps at a time it settles
-// within a chunk of the balance (docs/performance.md, "The cut at whole chunks").
+// forth about once in ten steps at 15k spheres, and each move cost the step
+// after it 40-80 us (the moved particles' lines fetched from the other core,
+// the handed slots found again); learning from 16 steps at a time it settles
+// within a chunk or two of the balance (docs/performance.md, "The cut at
+// whole chunks").
 inline constexpr int kFusedSplitPeriod = 16;
 
 // The fused step's loop (fused_step.h): its split of the particle chunks;
