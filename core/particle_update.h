@@ -163,13 +163,13 @@ void gatherForces(const Law& law, const MotionParams& motion, std::span<const Wa
     }
   }
   // Only the walls a chunk's entries reach get its totals, marked in
-  // wall_touched (System::reduceWallForces skips the others, and chunks with
-  // no entries): zeroing every chunk's totals for every wall cost the 1M step
-  // about 3 %, and the NGI device (a wall a ring) 2 %, on a Zen 5.
+  // wall_touched (System::reduceWallForces skips the others): zeroing every
+  // chunk's totals for every wall cost the 1M step about 3 %, and the NGI
+  // device (a wall a ring) 2 %, on a Zen 5; its marks are a byte a wall.
+  std::fill(wall_touched, wall_touched + walls.size(), std::uint8_t{0});
   if (entries == 0) return;
   wallEntryForces(law, motion.dt, wc, batch);
   addWallEntryForces(batch, out.force, out.torque);
-  std::fill(wall_touched, wall_touched + walls.size(), std::uint8_t{0});
   addToWallTotals(wc, batch, wall_totals, wall_touched);
 }
 

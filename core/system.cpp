@@ -265,24 +265,19 @@ void System::refreshForceList() {
 
 void System::reduceWallForces() {
   // Chunk totals in chunk order (each summed in entry order by the particle
-  // pass, wall_forces.h): the order is fixed whatever the threads. Chunks
-  // with no wall contact entries, and the walls a chunk's entries do not
-  // reach, add zero and are skipped (a sum that starts at +0 never becomes
-  // -0, so adding +0 changes no bit): in a specimen most chunks lie inside,
-  // away from the walls, and most of the others reach one or two.
+  // pass, wall_forces.h): the order is fixed whatever the threads. The walls
+  // a chunk's entries do not reach (unmarked) add zero and are skipped (a sum
+  // that starts at +0 never becomes -0, so adding +0 changes no bit): in a
+  // specimen most chunks lie inside, away from the walls, and most of the
+  // others reach one or two.
   const std::size_t count = walls_.size();
   const std::vector<WallTotals>& totals = wall_contacts_.chunk_totals;
-  const std::size_t chunks = count == 0 ? 0 : totals.size() / count, n = particles_.size();
-  const std::int32_t* entries = wall_contacts_.row_start.data();
-  const std::uint8_t* touched = wall_contacts_.chunk_touched.data();
+  const std::vector<std::uint8_t>& touched = wall_contacts_.chunk_touched;
   std::vector<WallTotals>& sums = wall_sums_;  // a member: no allocation in the step
   sums.assign(count, WallTotals{});
-  for (std::size_t c = 0; c < chunks; ++c) {
-    const std::size_t begin = c * kChunkSize, end = std::min(n, begin + kChunkSize);
-    if (entries[begin] == entries[end]) continue;
+  for (std::size_t c = 0; count > 0 && c < totals.size(); c += count)  // c: a chunk's first total
     for (std::size_t w = 0; w < count; ++w)
-      if (touched[c * count + w]) sums[w] += totals[c * count + w];
-  }
+      if (touched[c + w]) sums[w] += totals[c + w];
   for (std::size_t w = 0; w < count; ++w) {
     const WallTotals& sum = sums[w];
     Wall& wall = walls_[w];

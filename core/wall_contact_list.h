@@ -64,8 +64,7 @@ struct WallContactList {
   // order that depends neither on the threads nor on where their ranges are
   // cut. Chunk c's totals for wall w are chunk_totals[c * walls + w];
   // rewritten at every pass, never saved. chunk_touched[c * walls + w] is 1
-  // where chunk c has entries on wall w (its totals written), 0 where not, in
-  // the chunks with any entries; a chunk without is left as it was.
+  // where chunk c has entries on wall w (its totals written), 0 where not.
   std::vector<WallTotals> chunk_totals;
   std::vector<std::uint8_t> chunk_touched;
   // For each wall, the least surface clearance (m) at this list's build of
