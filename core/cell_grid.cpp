@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <vector>
 
 namespace dem {
 
@@ -30,27 +31,63 @@ std::uint64_t spreadBits(std::uint64_t v) {
   v = (v | v << 2) & 0x1249249249249249ull;
   return v;
 }
+
+// Spreads the low 21 bits of v two apart (bit k goes to bit 2k).
+std::uint64_t spreadBits2(std::uint64_t v) {
+  v &= 0x1fffff;
+  v = (v | v << 16) & 0x0000ffff0000ffffull;
+  v = (v | v << 8) & 0x00ff00ff00ff00ffull;
+  v = (v | v << 4) & 0x0f0f0f0f0f0f0f0full;
+  v = (v | v << 2) & 0x3333333333333333ull;
+  v = (v | v << 1) & 0x5555555555555555ull;
+  return v;
+}
+
+// A cell's place in the numbering: its group (0: the Morton curve below the
+// layered zone, 1: the zone, 2: the curve above it), then its key within the group.
+struct CellOrder {
+  int group;
+  std::uint64_t key;
+  std::uint32_t cell;  // row-major index
+  bool operator<(const CellOrder& o) const { return group != o.group ? group < o.group : key < o.key; }
+};
+
 }  // namespace
 
-void CellGrid::numberCellsAlongMortonCurve() {
+void CellGrid::numberCells() {
   const std::size_t cells = static_cast<std::size_t>(dims_[0] * dims_[1] * dims_[2]);
-  if (morton_rank_.size() == cells && morton_dims_ == dims_) return;  // same grid as last time
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> order(cells);
+  if (cell_rank_.size() == cells && numbered_dims_ == dims_) return;  // same grid as last time
+  int axis = 0;                                                       // the longest; the first of equals
+  for (int c = 1; c < 3; ++c)
+    if (dims_[c] > dims_[axis]) axis = c;
+  const int across[2] = {(axis + 1) % 3, (axis + 2) % 3};
+  const std::int64_t middle = dims_[axis] / 2;
+  std::vector<CellOrder> order(cells);
   for (std::int64_t iz = 0, c = 0; iz < dims_[2]; ++iz)
     for (std::int64_t iy = 0; iy < dims_[1]; ++iy)
-      for (std::int64_t ix = 0; ix < dims_[0]; ++ix, ++c)
-        order[static_cast<std::size_t>(c)] = {spreadBits(static_cast<std::uint64_t>(ix)) |
-                                                  spreadBits(static_cast<std::uint64_t>(iy)) << 1 |
-                                                  spreadBits(static_cast<std::uint64_t>(iz)) << 2,
-                                              static_cast<std::uint32_t>(c)};
+      for (std::int64_t ix = 0; ix < dims_[0]; ++ix, ++c) {
+        const std::uint64_t q[3] = {static_cast<std::uint64_t>(ix), static_cast<std::uint64_t>(iy),
+                                    static_cast<std::uint64_t>(iz)};
+        const std::int64_t layer = static_cast<std::int64_t>(q[axis]) - middle;  // the zone: [-k, k)
+        CellOrder& o = order[static_cast<std::size_t>(c)];
+        o.cell = static_cast<std::uint32_t>(c);
+        if (layer < -kLayeredCells || layer >= kLayeredCells) {
+          o.group = layer < 0 ? 0 : 2;
+          o.key = spreadBits(q[0]) | spreadBits(q[1]) << 1 | spreadBits(q[2]) << 2;
+        } else {
+          // Layer by layer; within a layer along the 2D Morton curve (21 bits a coordinate).
+          o.group = 1;
+          o.key = q[axis] << 42 | spreadBits2(q[across[0]]) | spreadBits2(q[across[1]]) << 1;
+        }
+      }
   std::sort(order.begin(), order.end());
-  morton_rank_.resize(cells);
-  for (std::size_t rank = 0; rank < cells; ++rank) morton_rank_[order[rank].second] = static_cast<std::uint32_t>(rank);
-  morton_dims_ = dims_;
+  cell_rank_.resize(cells);
+  for (std::size_t rank = 0; rank < cells; ++rank) cell_rank_[order[rank].cell] = static_cast<std::uint32_t>(rank);
+  numbered_dims_ = dims_;
 }
 
 std::uint32_t CellGrid::bucketOf(std::int64_t ix, std::int64_t iy, std::int64_t iz) const {
-  if (!hashed_) return morton_rank_[static_cast<std::size_t>(ix + dims_[0] * (iy + dims_[1] * iz))];
+  if (!hashed_) return cell_rank_[static_cast<std::size_t>(ix + dims_[0] * (iy + dims_[1] * iz))];
   // Teschner et al. (2003) spatial hash of the integer cell coordinates.
   const std::uint64_t h = (static_cast<std::uint64_t>(ix) * 73856093ull) ^
                           (static_cast<std::uint64_t>(iy) * 19349663ull) ^
@@ -100,7 +137,7 @@ void CellGrid::build(Lane<const double> x, Lane<const double> y, Lane<const doub
     while (buckets < 2 * std::max<std::size_t>(n, 1)) buckets <<= 1;
     hash_mask_ = buckets - 1;
   } else {
-    numberCellsAlongMortonCurve();
+    numberCells();
   }
 
   // Count, scan, scatter. The scatter walks particles in index order, so the

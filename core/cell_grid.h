@@ -3,7 +3,9 @@
 //
 // Dense-grid buckets are numbered along a Morton (Z-order) curve through the
 // cells, so that particles sorted by bucket keep neighbours in all three
-// directions close in memory, at any size.
+// directions close in memory, at any size; but for a zone of layers either
+// side of the middle plane across the longest axis, which is numbered layer
+// by layer (numberCells).
 //
 // Cells cover the particles' bounding box. When that box holds few enough
 // cells, each cell has its own bucket (dense grid); when particles spread over
@@ -24,6 +26,19 @@ namespace dem {
 
 class CellGrid {
  public:
+  // Layers of cells either side of the middle plane across the longest axis
+  // numbered layer by layer. Why: two threads split the particles near the
+  // middle, and their cut then falls between two layers, which the pair lists
+  // cross as a plane. On the Morton curve alone the cut is a staircase, and the
+  // particles of one thread that the other reads (the race's 15k: 970) lie
+  // spread over most of its range (36 of 57 chunks); with the zone half as many
+  // lie in a few chunks (474 in 10). On a Zen 5 the step on 2 threads ran 3-8 %
+  // faster while its cores were far apart, level to 6 % faster while near, and
+  // within 1 % on 1 thread (docs/performance.md, "Layers at the threads' cut").
+  // Four layers a side keep the cut in the zone where the balance of the
+  // threads' work moves it off the middle; one was not enough.
+  static constexpr std::int64_t kLayeredCells = 4;
+
   // Bins n particles with cells of edge cell_size (>= the largest interaction
   // distance). Afterwards sortedOrder() lists particle indices bucket by bucket.
   void build(Lane<const double> x, Lane<const double> y, Lane<const double> z, std::size_t n, double cell_size);
@@ -55,12 +70,15 @@ class CellGrid {
   double inv_cell_ = 1.0;
   std::array<double, 3> lo_{};
   std::array<std::int64_t, 3> dims_{};
-  std::array<std::int64_t, 3> morton_dims_{};
+  std::array<std::int64_t, 3> numbered_dims_{};  // the dims cell_rank_ was numbered for
   bool hashed_ = false;
   std::uint64_t hash_mask_ = 0;
-  void numberCellsAlongMortonCurve();
+  // The dense grid's numbering: the Morton curve through the cells below the
+  // layered zone, the zone's layers in turn (each along a 2D Morton curve),
+  // the curve through the cells above it.
+  void numberCells();
 
-  AlignedVector<std::uint32_t> morton_rank_;  // dense grid: bucket of each row-major cell
+  AlignedVector<std::uint32_t> cell_rank_;  // dense grid: bucket of each row-major cell
   AlignedVector<std::uint32_t> bucket_of_particle_;
   AlignedVector<std::int32_t> bucket_start_;  // bucketCount() + 1 entries
   AlignedVector<std::int32_t> sorted_;

@@ -3,10 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <cstring>
 #include <map>
 #include <set>
 #include <utility>
+#include <vector>
 
 #include "measurements.h"
 #include "test_support.h"
@@ -128,6 +130,76 @@ TEST(NeighbourSearchHashed, FarFlungParticlesUseTheHashAndStayExact) {
   EXPECT_EQ(listedPairs(s, s.candidates()), bruteForcePairs(s, skin));
   EXPECT_EQ(listedPairs(s, s.pairs()), bruteForcePairs(s, s.params().force_gap_fraction * skin));
   expectListIsWellFormed(s);
+}
+
+// One particle at the centre of each cell of a dims[0] x dims[1] x dims[2]
+// grid of edge h; returns their cell coordinates in the grid's bucket order.
+std::vector<std::array<int, 3>> cellsInBucketOrder(const std::array<int, 3>& dims) {
+  const double h = 1e-3;
+  std::vector<double> records;  // (x, y, z, r) a particle, as the store holds them
+  std::vector<std::array<int, 3>> cell;
+  for (int k = 0; k < dims[2]; ++k)
+    for (int j = 0; j < dims[1]; ++j)
+      for (int i = 0; i < dims[0]; ++i) {
+        records.insert(records.end(), {(i + 0.5) * h, (j + 0.5) * h, (k + 0.5) * h, 0.1 * h});
+        cell.push_back({i, j, k});
+      }
+  CellGrid grid;
+  const double* base = records.data();
+  grid.build(Lane<const double>(base), Lane<const double>(base + 1), Lane<const double>(base + 2), cell.size(), h);
+  EXPECT_FALSE(grid.hashed());
+  std::vector<std::array<int, 3>> ordered;
+  for (const std::int32_t old : grid.sortedOrder()) ordered.push_back(cell[static_cast<std::size_t>(old)]);
+  return ordered;
+}
+
+// The dense grid's numbering: a Morton curve below and above a zone of
+// kLayeredCells layers either side of the middle plane across the longest
+// axis, and the zone layer by layer, so that a cut at the middle of the
+// particles is a plane.
+TEST(CellNumbering, TheMiddleLayersComeLayerByLayerBetweenTwoMortonHalves) {
+  const int k = static_cast<int>(CellGrid::kLayeredCells);
+  for (int axis = 0; axis < 3; ++axis) {
+    std::array<int, 3> dims = {10, 10, 10};
+    dims[static_cast<std::size_t>(axis)] = 24;  // the zone: layers 8-15 along `axis`
+    const auto ordered = cellsInBucketOrder(dims);
+    ASSERT_EQ(ordered.size(), 2400u);
+    const auto along = [axis](const std::array<int, 3>& c) { return c[static_cast<std::size_t>(axis)]; };
+    const int lower = 12 - k, upper = 12 + k;
+    // The Morton half below (800 cells), the zone (800), the half above (800).
+    for (std::size_t r = 0; r < ordered.size(); ++r) {
+      const int u = along(ordered[r]);
+      if (r < 800) {
+        EXPECT_LT(u, lower) << "rank " << r << ", axis " << axis;
+      } else if (r < 1600) {
+        EXPECT_EQ(u, lower + static_cast<int>((r - 800) / 100)) << "rank " << r << ", axis " << axis;
+      } else {
+        EXPECT_GE(u, upper) << "rank " << r << ", axis " << axis;
+      }
+    }
+    // Each Morton half opens with its first 2 x 2 x 2 block, each layer with its first 2 x 2 square.
+    for (const std::size_t start : {std::size_t{0}, std::size_t{1600}}) {
+      std::set<std::array<int, 3>> block(ordered.begin() + static_cast<std::ptrdiff_t>(start),
+                                         ordered.begin() + static_cast<std::ptrdiff_t>(start + 8));
+      std::array<int, 3> corner = {0, 0, 0};
+      corner[static_cast<std::size_t>(axis)] = start == 0 ? 0 : upper;
+      for (int d = 0; d < 8; ++d)
+        EXPECT_TRUE(block.count({corner[0] + (d & 1), corner[1] + (d >> 1 & 1), corner[2] + (d >> 2 & 1)}))
+            << "axis " << axis << ", half from rank " << start;
+    }
+    for (int layer = 0; layer < 2 * k; ++layer) {
+      const std::size_t start = 800 + 100 * static_cast<std::size_t>(layer);
+      std::set<std::array<int, 3>> square(ordered.begin() + static_cast<std::ptrdiff_t>(start),
+                                          ordered.begin() + static_cast<std::ptrdiff_t>(start + 4));
+      for (int d = 0; d < 4; ++d) {
+        std::array<int, 3> c = {0, 0, 0};
+        c[static_cast<std::size_t>(axis)] = lower + layer;
+        c[static_cast<std::size_t>((axis + 1) % 3)] = d & 1;
+        c[static_cast<std::size_t>((axis + 2) % 3)] = d >> 1 & 1;
+        EXPECT_TRUE(square.count(c)) << "axis " << axis << ", layer " << lower + layer;
+      }
+    }
+  }
 }
 
 TEST(NeighbourSearch, RebuildsOnlyWhenHalfTheSkinIsUsed) {
