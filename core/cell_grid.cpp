@@ -57,7 +57,8 @@ struct CellOrder {
 void CellGrid::numberCells() {
   const std::size_t cells = static_cast<std::size_t>(dims_[0] * dims_[1] * dims_[2]);
   if (cell_rank_.size() == cells && numbered_dims_ == dims_) return;  // same grid as last time
-  int axis = 0;                                                       // the longest; the first of equals
+  // The zone lies across the longest axis (the first of equals).
+  int axis = 0;
   for (int c = 1; c < 3; ++c)
     if (dims_[c] > dims_[axis]) axis = c;
   const int across[2] = {(axis + 1) % 3, (axis + 2) % 3};

@@ -166,19 +166,21 @@ TEST(CellNumbering, TheMiddleLayersComeLayerByLayerBetweenTwoMortonHalves) {
     ASSERT_EQ(ordered.size(), 2400u);
     const auto along = [axis](const std::array<int, 3>& c) { return c[static_cast<std::size_t>(axis)]; };
     const int lower = 12 - k, upper = 12 + k;
-    // The Morton half below (800 cells), the zone (800), the half above (800).
+    // The Morton half below (100 cells a layer), the zone, the half above.
+    const std::size_t zone_begin = 100 * static_cast<std::size_t>(lower),
+                      zone_end = 100 * static_cast<std::size_t>(upper);
     for (std::size_t r = 0; r < ordered.size(); ++r) {
       const int u = along(ordered[r]);
-      if (r < 800) {
+      if (r < zone_begin) {
         EXPECT_LT(u, lower) << "rank " << r << ", axis " << axis;
-      } else if (r < 1600) {
-        EXPECT_EQ(u, lower + static_cast<int>((r - 800) / 100)) << "rank " << r << ", axis " << axis;
+      } else if (r < zone_end) {
+        EXPECT_EQ(u, lower + static_cast<int>((r - zone_begin) / 100)) << "rank " << r << ", axis " << axis;
       } else {
         EXPECT_GE(u, upper) << "rank " << r << ", axis " << axis;
       }
     }
     // Each Morton half opens with its first 2 x 2 x 2 block, each layer with its first 2 x 2 square.
-    for (const std::size_t start : {std::size_t{0}, std::size_t{1600}}) {
+    for (const std::size_t start : {std::size_t{0}, zone_end}) {
       std::set<std::array<int, 3>> block(ordered.begin() + static_cast<std::ptrdiff_t>(start),
                                          ordered.begin() + static_cast<std::ptrdiff_t>(start + 8));
       std::array<int, 3> corner = {0, 0, 0};
@@ -188,7 +190,7 @@ TEST(CellNumbering, TheMiddleLayersComeLayerByLayerBetweenTwoMortonHalves) {
             << "axis " << axis << ", half from rank " << start;
     }
     for (int layer = 0; layer < 2 * k; ++layer) {
-      const std::size_t start = 800 + 100 * static_cast<std::size_t>(layer);
+      const std::size_t start = zone_begin + 100 * static_cast<std::size_t>(layer);
       std::set<std::array<int, 3>> square(ordered.begin() + static_cast<std::ptrdiff_t>(start),
                                           ordered.begin() + static_cast<std::ptrdiff_t>(start + 4));
       for (int d = 0; d < 4; ++d) {
