@@ -32,9 +32,10 @@ class CellGrid {
   // cross as a plane. On the Morton curve alone the cut is a staircase, and the
   // particles of one thread that the other reads (the race's 15k: 970) lie
   // spread over most of its range (36 of 57 chunks); with the zone half as many
-  // lie in a few chunks (474 in 10). On a Zen 5 the step on 2 threads ran 3-8 %
-  // faster while its cores were far apart, level to 6 % faster while near, and
-  // within 1 % on 1 thread (docs/performance.md, "Layers at the threads' cut").
+  // lie in a few chunks (474 in 10). On a Zen 5 the race's step on 2 threads
+  // ran 6-8 % faster while its cores were far apart (the apparatus level to
+  // 4 %), level to 6 % faster while near, and within 1 % on 1 thread
+  // (docs/performance.md, "Layers at the threads' cut").
   // Four layers a side keep the cut in the zone where the balance of the
   // threads' work moves it off the middle; one was not enough.
   static constexpr std::int64_t kLayeredCells = 4;
