@@ -10,6 +10,7 @@
 
 #include <cstddef>
 #include <new>
+#include <utility>
 #include <vector>
 
 namespace dem {
@@ -50,5 +51,29 @@ struct AlignedAllocator {
 
 template <class T>
 using AlignedVector = std::vector<T, AlignedAllocator<T>>;
+
+// The same storage, but resize() leaves the new elements default-initialised
+// (for plain numbers and records: unwritten), for arrays that a parallel pass
+// then fills whole. A serial zero fill would make one thread take every fresh
+// page's first-touch fault, which on these VMs costs about 8 us a 4 KiB page
+// (docs/performance.md, "Fresh pages").
+template <class T>
+struct FillLaterAllocator : AlignedAllocator<T> {
+  FillLaterAllocator() noexcept = default;
+  template <class U>
+  FillLaterAllocator(const FillLaterAllocator<U>&) noexcept {}
+
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+
+template <class T>
+using FillLaterVector = std::vector<T, FillLaterAllocator<T>>;
 
 }  // namespace dem

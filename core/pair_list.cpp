@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 namespace dem {
@@ -66,6 +67,36 @@ void buildCandidateList(const ParticleStore& particles, const CellGrid& grid, do
   }
 }
 
+namespace {
+
+// Where a new slot's history comes from: its slot in the previous list
+// (-1: none) and the sign it takes (-1 when the members swapped order).
+struct PastSlot {
+  std::int32_t slot = -1;
+  double sign = 1.0;
+};
+
+// Writes slot k's history and last force: the past slot's, or zero. A pair
+// whose members swapped order sees the relative displacement from the other
+// side, so its history and its force change sign (n x f does not). The force
+// is carried so that measurements between steps still see it after a refresh.
+void carryOrClear(const PairList& previous, bool carries_force, std::size_t k, PastSlot past, PairList& out) {
+  const bool found = past.slot >= 0;
+  const std::size_t old_slot = found ? static_cast<std::size_t>(past.slot) : 0;
+  for (std::size_t h = 0; h < out.history.size(); ++h)
+    out.history[h][k] = found ? past.sign * previous.history[h][old_slot] : 0.0;
+  PairResult& now = out.result[k];
+  now = PairResult{};
+  if (!found || !carries_force) return;
+  const PairResult& was = previous.result[old_slot];
+  for (int c = 0; c < 3; ++c) {
+    now.force[c] = past.sign * was.force[c];
+    now.arm[c] = was.arm[c];
+  }
+}
+
+}  // namespace
+
 void buildPairList(const ParticleStore& particles, const CandidateList& candidates, double gap, int history_size,
                    std::span<const std::int32_t> new_to_old, const PairList& previous, PairList& out) {
   const std::size_t n = particles.size();
@@ -77,20 +108,26 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
     const double reach = r[i] + r[j] + gap;
     return dx * dx + dy * dy + dz * dz < reach * reach;
   };
+  const auto candidateRow = [&](std::size_t i) {
+    return std::pair<std::size_t, std::size_t>(static_cast<std::size_t>(candidates.row_start[i]),
+                                               static_cast<std::size_t>(candidates.row_start[i + 1]));
+  };
 
   // Pass 1: which candidates are close, and how many in each row. Pass 2:
-  // copy them, in order. The verdicts are kept between the passes: each reads
-  // a partner's position from wherever it lies in memory.
-  const std::size_t candidate_count = candidates.size();
-  std::vector<std::uint8_t> is_close(candidate_count);
-  out.row_start.assign(n + 1, 0);
+  // copy them, in order, each with its history. The verdicts are kept between
+  // the passes: each reads a partner's position from wherever it lies in
+  // memory. Both passes split the rows alike, so the thread that fills a
+  // stretch of the arrays is the one that first touched its pages.
+  FillLaterVector<std::uint8_t> is_close(candidates.size());
+  out.row_start.resize(n + 1);
+  out.row_start[0] = 0;
 #pragma omp parallel for schedule(static)
   for (std::ptrdiff_t i = 0; i < nn; ++i) {
     std::int32_t count = 0;
-    for (std::int32_t k = candidates.row_start[static_cast<std::size_t>(i)];
-         k < candidates.row_start[static_cast<std::size_t>(i) + 1]; ++k) {
-      const bool c = close(static_cast<std::size_t>(i), static_cast<std::size_t>(k));
-      is_close[static_cast<std::size_t>(k)] = c;
+    const auto [begin, end] = candidateRow(static_cast<std::size_t>(i));
+    for (std::size_t k = begin; k < end; ++k) {
+      const bool c = close(static_cast<std::size_t>(i), k);
+      is_close[k] = c;
       count += c ? 1 : 0;
     }
     out.row_start[static_cast<std::size_t>(i) + 1] = count;
@@ -99,73 +136,65 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
   const std::size_t pairs = static_cast<std::size_t>(out.row_start[n]);
   out.first.resize(pairs);
   out.second.resize(pairs);
-#pragma omp parallel for schedule(static)
-  for (std::ptrdiff_t i = 0; i < nn; ++i) {
-    std::size_t slot = static_cast<std::size_t>(out.row_start[static_cast<std::size_t>(i)]);
-    for (std::int32_t k = candidates.row_start[static_cast<std::size_t>(i)];
-         k < candidates.row_start[static_cast<std::size_t>(i) + 1]; ++k) {
-      if (!is_close[static_cast<std::size_t>(k)]) continue;
-      out.first[slot] = static_cast<std::int32_t>(i);
-      out.second[slot++] = candidates.second[static_cast<std::size_t>(k)];
-    }
-  }
+  out.result.resize(pairs);
+  out.history.resize(static_cast<std::size_t>(history_size));
+  for (auto& column : out.history) column.resize(pairs);
 
-  // Carry the history and the last force over. A pair whose members swapped
-  // order sees the relative displacement from the other side, so its history
-  // and its force change sign (n x f does not). The force is carried so that
-  // measurements between steps still see it after a refresh.
-  out.result.assign(pairs, PairResult{});
-  out.history.assign(static_cast<std::size_t>(history_size), AlignedVector<double>(pairs, 0.0));
   const bool has_past = previous.size() > 0 && static_cast<int>(previous.history.size()) == history_size;
   const bool carries_force = previous.result.size() == previous.size();
-  const auto carry = [&](std::size_t k, std::size_t old_slot, double sign) {
-    for (int h = 0; h < history_size; ++h)
-      out.history[static_cast<std::size_t>(h)][k] = sign * previous.history[static_cast<std::size_t>(h)][old_slot];
-    if (!carries_force) return;
-    const PairResult& was = previous.result[old_slot];
-    PairResult& now = out.result[k];
-    for (int c = 0; c < 3; ++c) {
-      now.force[c] = sign * was.force[c];
-      now.arm[c] = was.arm[c];
-    }
-  };
-  if (has_past && new_to_old.empty() && previous.row_start.size() == n + 1) {
-    // The same particle order (a refresh): old and new rows are both
-    // ascending in the second member, so one merge per row finds the slots.
+  // The same particle order (a refresh): old and new rows are both ascending
+  // in the second member, so one merge per row finds the slots.
+  const bool same_order = has_past && new_to_old.empty() && previous.row_start.size() == n + 1;
 #pragma omp parallel for schedule(static)
-    for (std::ptrdiff_t i = 0; i < nn; ++i) {
-      std::size_t old_slot = static_cast<std::size_t>(previous.row_start[static_cast<std::size_t>(i)]);
-      const std::size_t old_end = static_cast<std::size_t>(previous.row_start[static_cast<std::size_t>(i) + 1]);
-      for (std::size_t k = static_cast<std::size_t>(out.row_start[static_cast<std::size_t>(i)]);
-           k < static_cast<std::size_t>(out.row_start[static_cast<std::size_t>(i) + 1]); ++k) {
-        while (old_slot < old_end && previous.second[old_slot] < out.second[k]) ++old_slot;
-        if (old_slot < old_end && previous.second[old_slot] == out.second[k]) carry(k, old_slot, 1.0);
+  for (std::ptrdiff_t i = 0; i < nn; ++i) {
+    const std::size_t row = static_cast<std::size_t>(i);
+    std::size_t slot = static_cast<std::size_t>(out.row_start[row]);
+    std::size_t old_slot = same_order ? static_cast<std::size_t>(previous.row_start[row]) : 0;
+    const std::size_t old_end = same_order ? static_cast<std::size_t>(previous.row_start[row + 1]) : 0;
+    const auto [begin, end] = candidateRow(row);
+    for (std::size_t k = begin; k < end; ++k) {
+      if (!is_close[k]) continue;
+      const std::int32_t j = candidates.second[k];
+      out.first[slot] = static_cast<std::int32_t>(i);
+      out.second[slot] = j;
+      PastSlot past;
+      if (same_order) {
+        while (old_slot < old_end && previous.second[old_slot] < j) ++old_slot;
+        if (old_slot < old_end && previous.second[old_slot] == j) past.slot = static_cast<std::int32_t>(old_slot);
+      } else if (has_past) {
+        // Renumbered (a rebuild): look the pair up by its old indices.
+        const std::int32_t oa = new_to_old.empty() ? static_cast<std::int32_t>(i) : new_to_old[row];
+        const std::int32_t ob = new_to_old.empty() ? j : new_to_old[static_cast<std::size_t>(j)];
+        if (oa >= 0 && ob >= 0) past = {findSlot(previous, std::min(oa, ob), std::max(oa, ob)), oa < ob ? 1.0 : -1.0};
       }
-    }
-  } else if (has_past) {
-    const std::ptrdiff_t np = static_cast<std::ptrdiff_t>(pairs);
-#pragma omp parallel for schedule(static)
-    for (std::ptrdiff_t k = 0; k < np; ++k) {
-      const std::int32_t a = out.first[static_cast<std::size_t>(k)];
-      const std::int32_t b = out.second[static_cast<std::size_t>(k)];
-      const std::int32_t oa = new_to_old.empty() ? a : new_to_old[static_cast<std::size_t>(a)];
-      const std::int32_t ob = new_to_old.empty() ? b : new_to_old[static_cast<std::size_t>(b)];
-      if (oa < 0 || ob < 0) continue;
-      const std::int32_t old_slot = findSlot(previous, std::min(oa, ob), std::max(oa, ob));
-      if (old_slot < 0) continue;
-      carry(static_cast<std::size_t>(k), static_cast<std::size_t>(old_slot), oa < ob ? 1.0 : -1.0);
+      carryOrClear(previous, carries_force, slot, past, out);
+      ++slot;
     }
   }
 
   // The transpose: for each particle, the slots where it is the second member,
-  // ascending, so the gather order is fixed.
-  out.partner_start.assign(n + 1, 0);
-  for (std::size_t k = 0; k < pairs; ++k) ++out.partner_start[static_cast<std::size_t>(out.second[k]) + 1];
-  for (std::size_t i = 0; i < n; ++i) out.partner_start[i + 1] += out.partner_start[i];
+  // ascending, so the gather order is fixed. Serial, as it scatters; its
+  // arrays' pages are first touched in parallel. partner_start[j + 1] counts
+  // j's slots, then holds where the next of them goes, and ends as j's end.
+  out.partner_start.resize(n + 1);
   out.partner_slot.resize(pairs);
-  AlignedVector<std::int32_t> fill(out.partner_start.begin(), out.partner_start.end() - 1);
+#pragma omp parallel
+  {
+#pragma omp for schedule(static) nowait
+    for (std::ptrdiff_t i = 0; i <= nn; ++i) out.partner_start[static_cast<std::size_t>(i)] = 0;
+#pragma omp for schedule(static) nowait
+    for (std::ptrdiff_t k = 0; k < static_cast<std::ptrdiff_t>(pairs); ++k)
+      out.partner_slot[static_cast<std::size_t>(k)] = 0;
+  }
+  for (std::size_t k = 0; k < pairs; ++k) ++out.partner_start[static_cast<std::size_t>(out.second[k]) + 1];
+  std::int32_t next = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    const std::int32_t count = out.partner_start[j + 1];
+    out.partner_start[j + 1] = next;
+    next += count;
+  }
   for (std::size_t k = 0; k < pairs; ++k)
-    out.partner_slot[static_cast<std::size_t>(fill[static_cast<std::size_t>(out.second[k])]++)] =
+    out.partner_slot[static_cast<std::size_t>(out.partner_start[static_cast<std::size_t>(out.second[k]) + 1]++)] =
         static_cast<std::int32_t>(k);
 }
 

@@ -101,16 +101,18 @@ struct CandidateList {
   std::size_t size() const { return second.size(); }
 };
 
+// Its arrays are filled whole by buildPairList's parallel passes, so they
+// skip the serial zero fill of a resize (aligned_vector.h).
 struct PairList {
   // Slot k holds the pair (first[k], second[k]), first < second.
-  AlignedVector<std::int32_t> first, second;
-  AlignedVector<std::int32_t> row_start;       // n + 1: slots where particle i is first
-  AlignedVector<std::int32_t> partner_start;   // n + 1: range of partner_slot for particle j
-  AlignedVector<std::int32_t> partner_slot;    // slots where particle j is second, ascending
-  std::vector<AlignedVector<double>> history;  // one column per history component of the law
+  FillLaterVector<std::int32_t> first, second;
+  FillLaterVector<std::int32_t> row_start;       // n + 1: slots where particle i is first
+  FillLaterVector<std::int32_t> partner_start;   // n + 1: range of partner_slot for particle j
+  FillLaterVector<std::int32_t> partner_slot;    // slots where particle j is second, ascending
+  std::vector<FillLaterVector<double>> history;  // one column per history component of the law
   // Written by the pair pass, one record per slot, so the gather reads one
   // cache line per contact rather than six.
-  AlignedVector<PairResult> result;
+  FillLaterVector<PairResult> result;
   // Tells lists apart for caches of their structure (fused_step.h): every
   // new list gets a new one; a copy keeps it (the same pairs at the time).
   std::uint64_t serial = nextSerial();

@@ -314,7 +314,7 @@ void System::computeForces() {
   // A step of zero length: forces for the present state, and no motion (every
   // increment is multiplied by dt = 0). The pass would still turn the stored
   // shear into today's tangent plane, so the histories are put back as they were.
-  const std::vector<AlignedVector<double>> pair_history = pairs_.history;
+  const auto pair_history = pairs_.history;
   const std::vector<AlignedVector<double>> wall_history = wall_contacts_.history;
   MotionParams still = motion_;
   still.dt = 0.0;

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <span>
 #include <string>
 #include <type_traits>
 #include <utility>
@@ -82,7 +83,8 @@ struct Saver {
   void operator()(std::string_view name, const std::vector<T, A>& v) {
     w.writeVector(name, v);
   }
-  void columns(std::string_view name, const std::vector<AlignedVector<double>>& cols) {
+  template <class Column>
+  void columns(std::string_view name, const std::vector<Column>& cols) {
     const std::string prefix(name);
     w.write(prefix + ".columns", static_cast<std::uint64_t>(cols.size()));
     for (std::size_t q = 0; q < cols.size(); ++q) w.writeVector(prefix + "." + std::to_string(q), cols[q]);
@@ -106,7 +108,8 @@ struct Loader {
   void operator()(std::string_view name, std::vector<T, A>& v) {
     r.readVector(name, v);
   }
-  void columns(std::string_view name, std::vector<AlignedVector<double>>& cols) {
+  template <class Column>
+  void columns(std::string_view name, std::vector<Column>& cols) {
     const std::string prefix(name);
     const auto count = r.read<std::uint64_t>(prefix + ".columns");
     if (count > kMaxHistoryColumns)
@@ -285,8 +288,7 @@ void checkSize(const std::string& what, std::size_t size, std::size_t expected) 
 }
 
 // CSR offsets of `rows` rows over `entries` entries (empty: a list never built).
-void checkOffsets(const std::string& what, const AlignedVector<std::int32_t>& start, std::size_t rows,
-                  std::size_t entries) {
+void checkOffsets(const std::string& what, std::span<const std::int32_t> start, std::size_t rows, std::size_t entries) {
   if (start.empty() && rows == 0 && entries == 0) return;
   checkSize(what, start.size(), rows + 1);
   if (start.front() != 0 || static_cast<std::size_t>(start.back()) != entries)
@@ -295,29 +297,30 @@ void checkOffsets(const std::string& what, const AlignedVector<std::int32_t>& st
     if (start[i] > start[i + 1]) inconsistent(what + " decreases at row " + std::to_string(i));
 }
 
-void checkRange(const std::string& what, const AlignedVector<std::int32_t>& v, std::int64_t lo, std::int64_t hi) {
+void checkRange(const std::string& what, std::span<const std::int32_t> v, std::int64_t lo, std::int64_t hi) {
   for (std::size_t k = 0; k < v.size(); ++k)
     if (v[k] < lo || v[k] >= hi)
       inconsistent(what + "[" + std::to_string(k) + "] = " + std::to_string(v[k]) + " is outside [" +
                    std::to_string(lo) + ", " + std::to_string(hi) + ")");
 }
 
-void checkHistory(const std::string& what, const std::vector<AlignedVector<double>>& history, int history_size,
-                  std::size_t entries, bool built) {
+template <class Column>
+void checkHistory(const std::string& what, const std::vector<Column>& history, int history_size, std::size_t entries,
+                  bool built) {
   const bool never_filled = history.empty() && entries == 0 && !built;
   if (!never_filled) checkSize(what + " columns", history.size(), static_cast<std::size_t>(history_size));
   for (const auto& column : history) checkSize(what, column.size(), entries);
 }
 
-std::size_t rowsOf(const AlignedVector<std::int32_t>& start) { return start.empty() ? 0 : start.size() - 1; }
+std::size_t rowsOf(std::span<const std::int32_t> start) { return start.empty() ? 0 : start.size() - 1; }
 
 // Rows of pairs (i, second[q]) as the lists build them: every second above its
 // row's particle, ascending along the row. The fused step relies on it (a
 // row's last slot says whether the row reaches a later thread's particles),
 // and so does the merge that carries histories at a refresh. Offsets and
 // ranges are checked before.
-void checkRowsAscend(const std::string& what, const AlignedVector<std::int32_t>& start,
-                     const AlignedVector<std::int32_t>& second) {
+void checkRowsAscend(const std::string& what, std::span<const std::int32_t> start,
+                     std::span<const std::int32_t> second) {
   for (std::size_t i = 0; i < rowsOf(start); ++i)
     for (std::int32_t q = start[i]; q < start[i + 1]; ++q) {
       const std::int32_t below = q == start[i] ? static_cast<std::int32_t>(i) : second[static_cast<std::size_t>(q - 1)];

@@ -5,7 +5,9 @@
 #include <stdexcept>
 #include <string>
 
+#include "aligned_vector.h"
 #include "measurements.h"
+#include "pair_list.h"
 #include "test_support.h"
 
 using namespace dem;
@@ -70,6 +72,27 @@ TEST(AlignedVector, LargeArraysStartOnAHugePageSmallOnesOnACacheLine) {
     EXPECT_EQ(address(small) % kFieldAlignment, 0u);
     EXPECT_EQ(small[9], 1.0);
   }
+}
+
+// The fill-later arrays (the force list's) take the same storage; only a
+// resize without a value skips the zero fill. Values given are still written,
+// and growing keeps what was there.
+TEST(FillLaterVector, KeepsTheAlignmentAndWritesEveryValueGiven) {
+  const auto address = [](const auto& v) { return reinterpret_cast<std::uintptr_t>(v.data()); };
+  FillLaterVector<double> small(1000, 1.5);
+  EXPECT_EQ(address(small) % kFieldAlignment, 0u);
+  EXPECT_EQ(small[999], 1.5);
+  FillLaterVector<double> large;
+  large.resize(kHugePageArrayBytes / sizeof(double));
+  EXPECT_EQ(address(large) % kHugePage, 0u);
+  large.assign(large.size(), -2.0);
+  large.resize(large.size() + 1000);
+  EXPECT_EQ(large.front(), -2.0);
+  EXPECT_EQ(large[kHugePageArrayBytes / sizeof(double) - 1], -2.0);
+  large.resize(large.size() + 10, 4.0);
+  EXPECT_EQ(large.back(), 4.0);
+  const FillLaterVector<PairResult> copied(3, PairResult{{1.0, 2.0, 3.0}, {4.0, 5.0, 6.0}});
+  EXPECT_EQ(copied[2].arm[2], 6.0);
 }
 
 TEST(ParticleStore, MassAndInertiaFollowRadiusDensityAndScaling) {
