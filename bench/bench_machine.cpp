@@ -7,7 +7,12 @@
 // round trip between the two cores the step's threads run on. Every line one
 // thread writes and the other reads (the pairs across the threads' cut) waits
 // that long, and on these VMs it changes between runs.
+// machine_fresh_page: the first write to a page newly mapped, 4 KiB pages
+// (huge pages refused), one thread. Every array a step's lists allocate anew
+// pays it per page; on these VMs it is about 8 us, a hundred times a page's
+// writes, which is why a force-list refresh reuses the list's own arrays.
 #include <omp.h>
+#include <sys/mman.h>
 
 #include <atomic>
 #include <cstdint>
@@ -74,9 +79,35 @@ void pingPongBenchmark(benchmark::State& state) {
       seconds * 1e9 / (static_cast<double>(kHandOvers) * static_cast<double>(state.iterations()));
 }
 
+constexpr std::size_t kFreshBytes = std::size_t{8} << 20;  // a mapping a pass: 2,048 pages
+constexpr std::size_t kPage = 4096;
+
+void freshPageBenchmark(benchmark::State& state) {
+  double seconds = 0.0;
+  for (auto _ : state) {
+    void* map = mmap(nullptr, kFreshBytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (map == MAP_FAILED) {
+      state.SkipWithError("machine_fresh_page: mmap failed");
+      return;
+    }
+    madvise(map, kFreshBytes, MADV_NOHUGEPAGE);
+    volatile char* bytes = static_cast<char*>(map);
+    const double start = omp_get_wtime();
+    for (std::size_t at = 0; at < kFreshBytes; at += kPage) bytes[at] = 1;
+    seconds += omp_get_wtime() - start;
+    munmap(map, kFreshBytes);
+  }
+  state.counters["page_ns"] =
+      seconds * 1e9 / (static_cast<double>(kFreshBytes / kPage) * static_cast<double>(state.iterations()));
+}
+
 }  // namespace
 
 void registerMachineBenchmarks() {
+  benchmark::RegisterBenchmark("machine_fresh_page", freshPageBenchmark)
+      ->Iterations(5)
+      ->UseRealTime()
+      ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("machine_ping_pong/omp:2", pingPongBenchmark)
       ->Iterations(5)
       ->UseRealTime()

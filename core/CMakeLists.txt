@@ -3,6 +3,7 @@ add_library(dem_core
   health.cpp
   measurements.cpp
   pair_list.cpp
+  pair_list_refresh.cpp
   parallel.cpp
   particle_store.cpp
   region.cpp

@@ -134,11 +134,13 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
   }
   for (std::size_t i = 0; i < n; ++i) out.row_start[i + 1] += out.row_start[i];
   const std::size_t pairs = static_cast<std::size_t>(out.row_start[n]);
+  const std::size_t room = pairs + pairs / kSlotRoomDivisor;
+  out.first.reserve(room), out.second.reserve(room), out.result.reserve(room), out.partner_slot.reserve(room);
   out.first.resize(pairs);
   out.second.resize(pairs);
   out.result.resize(pairs);
   out.history.resize(static_cast<std::size_t>(history_size));
-  for (auto& column : out.history) column.resize(pairs);
+  for (auto& column : out.history) column.reserve(room), column.resize(pairs);
 
   const bool has_past = previous.size() > 0 && static_cast<int>(previous.history.size()) == history_size;
   const bool carries_force = previous.result.size() == previous.size();
@@ -172,10 +174,15 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
     }
   }
 
-  // The transpose: for each particle, the slots where it is the second member,
-  // ascending, so the gather order is fixed. Serial, as it scatters; its
-  // arrays' pages are first touched in parallel. partner_start[j + 1] counts
-  // j's slots, then holds where the next of them goes, and ends as j's end.
+  transposePairList(out);
+}
+
+void transposePairList(PairList& out) {
+  // Serial, as it scatters; its arrays' pages are first touched in parallel.
+  // partner_start[j + 1] counts j's slots, then holds where the next of them
+  // goes, and ends as j's end.
+  const std::size_t n = out.row_start.size() - 1, pairs = out.size();
+  const std::ptrdiff_t nn = static_cast<std::ptrdiff_t>(n);
   out.partner_start.resize(n + 1);
   out.partner_slot.resize(pairs);
 #pragma omp parallel

@@ -10,6 +10,7 @@ add_executable(core_tests
   test_integration.cpp
   test_measurements.cpp
   test_neighbours.cpp
+  test_pair_refresh.cpp
   test_particles.cpp
   test_slot_sums.cpp
   test_walls.cpp)
