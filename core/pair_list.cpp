@@ -134,7 +134,7 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
   }
   for (std::size_t i = 0; i < n; ++i) out.row_start[i + 1] += out.row_start[i];
   const std::size_t pairs = static_cast<std::size_t>(out.row_start[n]);
-  const std::size_t room = pairs + pairs / kSlotRoomDivisor;
+  const std::size_t room = pairs + pairs / kSlotRoomDivisor + kSlotRoomMinimum;
   out.first.reserve(room), out.second.reserve(room), out.result.reserve(room), out.partner_slot.reserve(room);
   out.first.resize(pairs);
   out.second.resize(pairs);

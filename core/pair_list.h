@@ -137,11 +137,12 @@ struct PairList {
 // in grid order.
 void buildCandidateList(const ParticleStore& particles, const CellGrid& grid, double skin, CandidateList& out);
 
-// A list that buildPairList makes holds room for this share more slots, so
-// that the refreshes after it, whose lists mostly grow by a few tens of
-// slots, fit in its arrays (refreshPairList): 1/256 of the list, 0.8 bytes a
-// particle at 30k.
+// A list that buildPairList makes holds room for more slots, so that the
+// refreshes after it, whose lists mostly grow by a few tens of slots, fit in
+// its arrays (refreshPairList): 1/256 of the list (0.8 bytes a particle at
+// 30k) and kSlotRoomMinimum slots.
 inline constexpr std::size_t kSlotRoomDivisor = 256;
+inline constexpr std::size_t kSlotRoomMinimum = 64;
 
 // The force list: the candidates whose surfaces are closer than `gap` (m),
 // in candidate order, with every contact history carried over from
@@ -154,7 +155,8 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
 // the list was built from and the new list fits the arrays' capacity (a list
 // grows only by a fresh build). Gives the same list as buildPairList with the
 // same particle order; false, and the list untouched, where it cannot.
-bool refreshPairList(const ParticleStore& particles, const CandidateList& candidates, double gap, PairList& list);
+bool refreshPairList(const ParticleStore& particles, const CandidateList& candidates, double gap, int history_size,
+                     PairList& list);
 
 // Fills the partner slots (partner_start, partner_slot) from the rows: for
 // each particle the slots where it is the second member, ascending, so the

@@ -20,8 +20,9 @@ namespace {
 // What a candidate is: close now, and in the old list.
 constexpr std::uint8_t kClose = 1, kInOld = 2;
 
-// One thread's stretch of rows and where its slots lie.
-struct RowBlock {
+// One thread's stretch of rows and where its slots lie; a cache line each,
+// so that the threads' blocks do not share one.
+struct alignas(64) RowBlock {
   std::size_t row_begin = 0, row_end = 0;
   std::size_t old_begin = 0;  // its first slot in the old list
   std::size_t kept = 0;       // its slots in both lists
@@ -60,6 +61,8 @@ void markCandidates(const ParticleStore& particles, const CandidateList& candida
                     std::uint8_t* state, RowBlock& b) {
   const auto x = particles.pos(0), y = particles.pos(1), z = particles.pos(2), r = particles.radius();
   b.old_begin = static_cast<std::size_t>(list.row_start[b.row_begin]);
+  std::size_t fresh = 0, kept = 0;  // counted here, not in b: the stores to state may alias it
+  bool matched = true;
   for (std::size_t i = b.row_begin; i < b.row_end; ++i) {
     std::size_t old = static_cast<std::size_t>(list.row_start[i]);
     const std::size_t old_end = static_cast<std::size_t>(list.row_start[i + 1]);
@@ -73,11 +76,12 @@ void markCandidates(const ParticleStore& particles, const CandidateList& candida
       const double reach = r[i] + r[p] + gap;
       const bool close = dx * dx + dy * dy + dz * dz < reach * reach;
       state[k] = static_cast<std::uint8_t>((close ? kClose : 0) | (in_old ? kInOld : 0));
-      b.fresh += close ? 1 : 0;
-      b.kept += close && in_old ? 1 : 0;
+      fresh += close ? 1 : 0;
+      kept += close && in_old ? 1 : 0;
     }
-    if (old != old_end) b.matched = false;
+    matched = matched && old == old_end;
   }
+  b.fresh = fresh, b.kept = kept, b.matched = matched;
 }
 
 template <class Visit>
@@ -166,10 +170,12 @@ void resizeSlots(PairList& list, std::size_t slots) {
 
 }  // namespace
 
-bool refreshPairList(const ParticleStore& particles, const CandidateList& candidates, double gap, PairList& list) {
+bool refreshPairList(const ParticleStore& particles, const CandidateList& candidates, double gap, int history_size,
+                     PairList& list) {
   const std::size_t n = particles.size();
   const std::size_t old_size = list.size();
-  if (list.row_start.size() != n + 1 || candidates.row_start.size() != n + 1 || list.result.size() != old_size)
+  if (list.row_start.size() != n + 1 || candidates.row_start.size() != n + 1 || list.result.size() != old_size ||
+      list.history.size() != static_cast<std::size_t>(history_size))
     return false;
   for (const auto& column : list.history)
     if (column.size() != old_size) return false;

@@ -249,7 +249,7 @@ void System::refreshForceList() {
       [](double a, double b) { return std::max(a, b); });
   travel_before_refresh_ = std::sqrt(travel2);
   // In the list's own arrays where they hold the new list; a fresh one where it grew.
-  if (!refreshPairList(particles_, candidates_, forceGap(), pairs_)) {
+  if (!refreshPairList(particles_, candidates_, forceGap(), historySize(law_), pairs_)) {
     PairList fresh_pairs;
     buildPairList(particles_, candidates_, forceGap(), historySize(law_), {}, pairs_, fresh_pairs);
     pairs_ = std::move(fresh_pairs);

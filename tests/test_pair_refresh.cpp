@@ -5,6 +5,7 @@
 #include <omp.h>
 
 #include <algorithm>
+#include <cstring>
 #include <set>
 #include <string>
 #include <utility>
@@ -59,20 +60,31 @@ std::size_t pairsNotIn(const PairList& a, const PairList& b) {
   return count;
 }
 
+// Whether two arrays hold the same bits (== would take -0 for +0).
+template <class V>
+bool sameBits(const V& a, const V& b) {
+  return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(typename V::value_type)) == 0;
+}
+
 void expectSameList(const PairList& a, const PairList& b) {
   ASSERT_EQ(a.size(), b.size());
-  EXPECT_TRUE(a.first == b.first);
-  EXPECT_TRUE(a.second == b.second);
-  EXPECT_TRUE(a.row_start == b.row_start);
-  EXPECT_TRUE(a.partner_start == b.partner_start);
-  EXPECT_TRUE(a.partner_slot == b.partner_slot);
+  EXPECT_TRUE(sameBits(a.first, b.first));
+  EXPECT_TRUE(sameBits(a.second, b.second));
+  EXPECT_TRUE(sameBits(a.row_start, b.row_start));
+  EXPECT_TRUE(sameBits(a.partner_start, b.partner_start));
+  EXPECT_TRUE(sameBits(a.partner_slot, b.partner_slot));
   ASSERT_EQ(a.history.size(), b.history.size());
-  for (std::size_t h = 0; h < a.history.size(); ++h) EXPECT_TRUE(a.history[h] == b.history[h]) << "column " << h;
-  for (std::size_t k = 0; k < a.size(); ++k)
-    for (int c = 0; c < 3; ++c) {
-      ASSERT_EQ(a.result[k].force[c], b.result[k].force[c]) << "slot " << k;
-      ASSERT_EQ(a.result[k].arm[c], b.result[k].arm[c]) << "slot " << k;
-    }
+  for (std::size_t h = 0; h < a.history.size(); ++h)
+    EXPECT_TRUE(sameBits(a.history[h], b.history[h])) << "column " << h;
+  EXPECT_TRUE(sameBits(a.result, b.result));
+}
+
+// A copy of `list` whose arrays hold room for `slots`.
+PairList withRoom(const PairList& list, std::size_t slots) {
+  PairList out = list;
+  out.first.reserve(slots), out.second.reserve(slots), out.partner_slot.reserve(slots), out.result.reserve(slots);
+  for (auto& column : out.history) column.reserve(slots);
+  return out;
 }
 
 TEST(PairRefresh, InItsOwnArraysGivesTheFreshListOnAnyThreadCount) {
@@ -82,8 +94,9 @@ TEST(PairRefresh, InItsOwnArraysGivesTheFreshListOnAnyThreadCount) {
   const double skin = s.params().skin, gap = s.params().force_gap_fraction * skin;
   const int history_size = static_cast<int>(before.history.size());
   ASSERT_GT(before.size(), 1000u);
-  // A wider gap grows the list, a narrower one shrinks it; the moves make
-  // pairs both leave and join in the same rows.
+  // A wider gap grows the list (the threads' blocks move up), a narrower one
+  // shrinks it (they move down); the moves make pairs both leave and join in
+  // the same rows.
   struct Case {
     double gap, reach;
   };
@@ -103,49 +116,118 @@ TEST(PairRefresh, InItsOwnArraysGivesTheFreshListOnAnyThreadCount) {
     }
     for (int threads : {1, 2, 3, 4}) {
       omp_set_num_threads(threads);
-      PairList in_place = before;
-      const std::size_t room = std::max(before.size(), fresh.size());
-      in_place.first.reserve(room), in_place.second.reserve(room), in_place.partner_slot.reserve(room);
-      in_place.result.reserve(room);
-      for (auto& column : in_place.history) column.reserve(room);
+      PairList in_place = withRoom(before, std::max(before.size(), fresh.size()));
       const std::uint64_t serial = in_place.serial;
-      ASSERT_TRUE(refreshPairList(particles, s.candidates(), c.gap, in_place)) << threads << " threads";
+      const void* first_data = in_place.first.data();
+      const void* result_data = in_place.result.data();
+      ASSERT_TRUE(refreshPairList(particles, s.candidates(), c.gap, history_size, in_place)) << threads << " threads";
       SCOPED_TRACE("gap " + std::to_string(c.gap * 1e6) + " um, moves up to " + std::to_string(c.reach * 1e6) +
                    " um, " + std::to_string(threads) + " threads");
       expectSameList(in_place, fresh);
       EXPECT_NE(in_place.serial, serial) << "a refreshed list is a new list for the step's caches";
+      EXPECT_EQ(in_place.first.data(), first_data) << "the refresh should keep the list's arrays";
+      EXPECT_EQ(in_place.result.data(), result_data) << "the refresh should keep the list's arrays";
     }
   }
+}
+
+// Fewer particles than threads (empty blocks), an old list with no pairs, and
+// a call from inside a parallel region (a team of one, fewer than the threads).
+TEST(PairRefresh, EmptyBlocksAnEmptyListAndATeamOfOneGiveTheFreshList) {
+  RestoreThreads restore;
+  System s = testing::makeSystem(testing::sandLaw(), 5e-5);
+  testing::addSqueezedLattice(s, 2, 1e-3, 0.01, 0.0, 0.0, 3);  // 8 spheres, each touching three
+  s.updateNeighbours();
+  const PairList before = labelled(s.pairs());
+  const int history_size = static_cast<int>(before.history.size());
+  const double gap = s.params().force_gap_fraction * s.params().skin;
+  ASSERT_GT(before.size(), 0u);
+  PairList fresh;
+  buildPairList(s.particles(), s.candidates(), gap, history_size, {}, before, fresh);
+  omp_set_num_threads(16);
+  PairList in_place = withRoom(before, fresh.size());
+  ASSERT_TRUE(refreshPairList(s.particles(), s.candidates(), gap, history_size, in_place));
+  expectSameList(in_place, fresh);
+
+  PairList none = before;
+  for (auto* v : {&none.first, &none.second, &none.partner_slot}) v->clear();
+  none.result.clear();
+  for (auto& column : none.history) column.clear();
+  std::fill(none.row_start.begin(), none.row_start.end(), 0);
+  PairList fresh_from_none;
+  buildPairList(s.particles(), s.candidates(), gap, history_size, {}, none, fresh_from_none);
+  PairList in_place_from_none = withRoom(none, fresh_from_none.size());
+  ASSERT_TRUE(refreshPairList(s.particles(), s.candidates(), gap, history_size, in_place_from_none));
+  expectSameList(in_place_from_none, fresh_from_none);
+
+  omp_set_num_threads(4);
+  PairList in_a_team = withRoom(before, fresh.size());
+  bool refreshed = false;
+#pragma omp parallel num_threads(2)
+#pragma omp single
+  refreshed = refreshPairList(s.particles(), s.candidates(), gap, history_size, in_a_team);
+  ASSERT_TRUE(refreshed);
+  expectSameList(in_a_team, fresh);
 }
 
 TEST(PairRefresh, AListThatWouldOutgrowItsArraysIsLeftAsItWas) {
   const System s = steppedLattice();
   const PairList before = labelled(s.pairs());
+  const int history_size = static_cast<int>(before.history.size());
   const double gap = s.params().force_gap_fraction * s.params().skin;
   PairList copy = before;
   copy.first.shrink_to_fit(), copy.second.shrink_to_fit(), copy.result.shrink_to_fit();
-  ASSERT_FALSE(refreshPairList(s.particles(), s.candidates(), 3.0 * gap, copy));
+  ASSERT_FALSE(refreshPairList(s.particles(), s.candidates(), 3.0 * gap, history_size, copy));
   expectSameList(copy, before);
   EXPECT_EQ(copy.serial, before.serial);
+  // Nor is one whose history has other columns than the law's.
+  PairList other_law = withRoom(before, 2 * before.size());
+  ASSERT_FALSE(refreshPairList(s.particles(), s.candidates(), gap, history_size + 1, other_law));
+  expectSameList(other_law, before);
 }
 
 // A list the cell search did not give (its candidates changed since) is
-// not refreshed in place.
+// not refreshed in place, whichever thread's rows the stray pair lies in.
 TEST(PairRefresh, APairThatIsNoCandidateIsLeftToAFreshBuild) {
+  RestoreThreads restore;
+  omp_set_num_threads(2);
   const System s = steppedLattice();
-  PairList list = labelled(s.pairs());
+  const PairList labelled_list = labelled(s.pairs());
+  const int history_size = static_cast<int>(labelled_list.history.size());
   const double gap = s.params().force_gap_fraction * s.params().skin;
-  CandidateList fewer = s.candidates();
-  const std::size_t row = static_cast<std::size_t>(list.first[0]);
-  const std::int32_t dropped = list.second[0];
-  auto& second = fewer.second;
-  const auto at = std::find(second.begin() + fewer.row_start[row], second.begin() + fewer.row_start[row + 1], dropped);
-  ASSERT_NE(at, second.begin() + fewer.row_start[row + 1]);
-  second.erase(at);
-  for (std::size_t i = row + 1; i < fewer.row_start.size(); ++i) --fewer.row_start[i];
-  const PairList before = list;
-  EXPECT_FALSE(refreshPairList(s.particles(), fewer, gap, list));
-  expectSameList(list, before);
+  for (const std::size_t slot : {std::size_t{0}, labelled_list.size() - 1}) {
+    PairList list = withRoom(labelled_list, labelled_list.size() + 100);
+    CandidateList fewer = s.candidates();
+    const std::size_t row = static_cast<std::size_t>(list.first[slot]);
+    const std::int32_t dropped = list.second[slot];
+    auto& second = fewer.second;
+    const auto at =
+        std::find(second.begin() + fewer.row_start[row], second.begin() + fewer.row_start[row + 1], dropped);
+    ASSERT_NE(at, second.begin() + fewer.row_start[row + 1]);
+    second.erase(at);
+    for (std::size_t i = row + 1; i < fewer.row_start.size(); ++i) --fewer.row_start[i];
+    EXPECT_FALSE(refreshPairList(s.particles(), fewer, gap, history_size, list)) << "slot " << slot;
+    expectSameList(list, labelled_list);
+  }
+}
+
+// A system's refreshes work in the list's own arrays (a built list has room
+// to grow), and its run keeps the bits of one whose list holds every
+// candidate (NeighbourSearch.TheForceListGivesTheBitsOfTheFullList).
+TEST(PairRefresh, ASystemRefreshesItsListInItsOwnArrays) {
+  System s = steppedLattice();
+  const std::uint64_t rebuilds = s.rebuildCount();
+  int refreshes = 0, in_place = 0;
+  for (int k = 0; k < 4000 && s.rebuildCount() == rebuilds; ++k) {
+    const void* data = s.pairs().result.data();
+    const std::uint64_t before = s.refreshCount();
+    s.step();
+    if (s.refreshCount() == before || s.rebuildCount() != rebuilds) continue;
+    ++refreshes;
+    in_place += s.pairs().result.data() == data ? 1 : 0;
+  }
+  EXPECT_GE(refreshes, 2) << "the run should refresh the list before its next cell search";
+  EXPECT_EQ(in_place, refreshes) << "every refresh should keep the list's arrays";
 }
 
 }  // namespace
