@@ -11,8 +11,14 @@
 // (huge pages refused), one thread. Every array a step's lists allocate anew
 // pays it per page; on these VMs it is about 8 us, a hundred times a page's
 // writes, which is why a force-list refresh reuses the list's own arrays.
+// machine_syscall: a futex wake with no thread waiting, the system call the
+// last thread to reach a libgomp barrier makes (every parallel region's start
+// and end has one). On these VMs a system call takes about 2 us.
+#include <linux/futex.h>
 #include <omp.h>
 #include <sys/mman.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <cstdint>
@@ -101,9 +107,27 @@ void freshPageBenchmark(benchmark::State& state) {
       seconds * 1e9 / (static_cast<double>(kFreshBytes / kPage) * static_cast<double>(state.iterations()));
 }
 
+constexpr std::int64_t kSyscalls = 100000;  // calls a pass
+
+void syscallBenchmark(benchmark::State& state) {
+  int word = 0;
+  double seconds = 0.0;
+  for (auto _ : state) {
+    const double start = omp_get_wtime();
+    for (std::int64_t k = 0; k < kSyscalls; ++k) syscall(SYS_futex, &word, FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr, 0);
+    seconds += omp_get_wtime() - start;
+  }
+  state.counters["call_ns"] =
+      seconds * 1e9 / (static_cast<double>(kSyscalls) * static_cast<double>(state.iterations()));
+}
+
 }  // namespace
 
 void registerMachineBenchmarks() {
+  benchmark::RegisterBenchmark("machine_syscall", syscallBenchmark)
+      ->Iterations(3)
+      ->UseRealTime()
+      ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("machine_fresh_page", freshPageBenchmark)
       ->Iterations(5)
       ->UseRealTime()
