@@ -56,7 +56,7 @@ using AlignedVector = std::vector<T, AlignedAllocator<T>>;
 // (for plain numbers and records: unwritten), for arrays that a parallel pass
 // then fills whole. A serial zero fill would make one thread take every fresh
 // page's first-touch fault, which on these VMs costs about 8 us a 4 KiB page
-// (docs/performance.md, "Fresh pages").
+// (docs/performance.md, "Force-list refreshes in the list's own arrays").
 template <class T>
 struct FillLaterAllocator : AlignedAllocator<T> {
   FillLaterAllocator() noexcept = default;

@@ -101,8 +101,9 @@ struct CandidateList {
   std::size_t size() const { return second.size(); }
 };
 
-// Its arrays are filled whole by buildPairList's parallel passes, so they
-// skip the serial zero fill of a resize (aligned_vector.h).
+// Its arrays are filled whole by buildPairList's parallel passes and by
+// refreshPairList, so they skip the serial zero fill of a resize
+// (aligned_vector.h).
 struct PairList {
   // Slot k holds the pair (first[k], second[k]), first < second.
   FillLaterVector<std::int32_t> first, second;

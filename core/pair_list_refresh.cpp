@@ -3,8 +3,9 @@
 // candidate list, each in candidate order: a contact kept moves, with its
 // history and last force, to its new slot, and a new one starts from zero.
 // A fresh list instead first touches some six megabytes of new pages at 30k
-// spheres, which on these VMs costs about 8 us a 4 KiB page (docs/
-// performance.md, "Fresh pages"), and holds two lists at once while it is built.
+// spheres, which on these VMs costs about 8 us a 4 KiB page, and holds two
+// lists at once while it is built (docs/performance.md, "Force-list refreshes
+// in the list's own arrays").
 #include <omp.h>
 
 #include <algorithm>
