@@ -13,7 +13,9 @@
 // writes, which is why a force-list refresh reuses the list's own arrays.
 // machine_syscall: a futex wake with no thread waiting, the system call the
 // last thread to reach a libgomp barrier makes (every parallel region's start
-// and end has one). On these VMs a system call takes about 2 us.
+// and end has one). On these VMs a system call takes about 1 us.
+// machine_fork_join: an empty parallel region on 2 threads, what the step
+// pays once to start and end its threads' work, whatever the size.
 #include <linux/futex.h>
 #include <omp.h>
 #include <sys/mman.h>
@@ -121,9 +123,35 @@ void syscallBenchmark(benchmark::State& state) {
       seconds * 1e9 / (static_cast<double>(kSyscalls) * static_cast<double>(state.iterations()));
 }
 
+constexpr std::int64_t kRegions = 20000;  // parallel regions a pass
+
+void forkJoinBenchmark(benchmark::State& state) {
+  if (omp_get_num_procs() < 2) {
+    state.SkipWithError("machine_fork_join needs two cores");
+    return;
+  }
+  useThreads(2);
+  std::int64_t sink = 0;
+  double seconds = 0.0;
+  for (auto _ : state) {
+    const double start = omp_get_wtime();
+    for (std::int64_t k = 0; k < kRegions; ++k) {
+#pragma omp parallel num_threads(2)
+      benchmark::DoNotOptimize(sink);
+    }
+    seconds += omp_get_wtime() - start;
+  }
+  state.counters["region_ns"] =
+      seconds * 1e9 / (static_cast<double>(kRegions) * static_cast<double>(state.iterations()));
+}
+
 }  // namespace
 
 void registerMachineBenchmarks() {
+  benchmark::RegisterBenchmark("machine_fork_join/omp:2", forkJoinBenchmark)
+      ->Iterations(3)
+      ->UseRealTime()
+      ->Unit(benchmark::kMillisecond);
   benchmark::RegisterBenchmark("machine_syscall", syscallBenchmark)
       ->Iterations(3)
       ->UseRealTime()
