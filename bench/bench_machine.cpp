@@ -55,13 +55,23 @@ void triadBenchmark(benchmark::State& state, std::int64_t threads) {
   state.counters["bytes_per_s"] = benchmark::Counter(bytes, benchmark::Counter::kIsRate);
 }
 
+// Nanoseconds an event: `seconds` timed over `events_per_pass` events in
+// each of the state's passes.
+double nsPerEvent(double seconds, double events_per_pass, const benchmark::State& state) {
+  return seconds * 1e9 / (events_per_pass * static_cast<double>(state.iterations()));
+}
+
+// Skips `name` where the machine has fewer than two cores; true if it may run.
+bool hasTwoCores(benchmark::State& state, const char* name) {
+  if (omp_get_num_procs() >= 2) return true;
+  state.SkipWithError((std::string(name) + " needs two cores").c_str());
+  return false;
+}
+
 constexpr std::int64_t kHandOvers = 100000;  // round trips a pass
 
 void pingPongBenchmark(benchmark::State& state) {
-  if (omp_get_num_procs() < 2) {
-    state.SkipWithError("machine_ping_pong needs two cores");
-    return;
-  }
+  if (!hasTwoCores(state, "machine_ping_pong")) return;
   useThreads(2);
   struct alignas(64) Line {
     std::atomic<std::int64_t> token{0};
@@ -83,8 +93,7 @@ void pingPongBenchmark(benchmark::State& state) {
     }
     seconds += omp_get_wtime() - start;
   }
-  state.counters["round_trip_ns"] =
-      seconds * 1e9 / (static_cast<double>(kHandOvers) * static_cast<double>(state.iterations()));
+  state.counters["round_trip_ns"] = nsPerEvent(seconds, static_cast<double>(kHandOvers), state);
 }
 
 constexpr std::size_t kFreshBytes = std::size_t{8} << 20;  // a mapping a pass: 2,048 pages
@@ -105,8 +114,7 @@ void freshPageBenchmark(benchmark::State& state) {
     seconds += omp_get_wtime() - start;
     munmap(map, kFreshBytes);
   }
-  state.counters["page_ns"] =
-      seconds * 1e9 / (static_cast<double>(kFreshBytes / kPage) * static_cast<double>(state.iterations()));
+  state.counters["page_ns"] = nsPerEvent(seconds, static_cast<double>(kFreshBytes / kPage), state);
 }
 
 constexpr std::int64_t kSyscalls = 100000;  // calls a pass
@@ -119,17 +127,13 @@ void syscallBenchmark(benchmark::State& state) {
     for (std::int64_t k = 0; k < kSyscalls; ++k) syscall(SYS_futex, &word, FUTEX_WAKE_PRIVATE, 1, nullptr, nullptr, 0);
     seconds += omp_get_wtime() - start;
   }
-  state.counters["call_ns"] =
-      seconds * 1e9 / (static_cast<double>(kSyscalls) * static_cast<double>(state.iterations()));
+  state.counters["call_ns"] = nsPerEvent(seconds, static_cast<double>(kSyscalls), state);
 }
 
 constexpr std::int64_t kRegions = 20000;  // parallel regions a pass
 
 void forkJoinBenchmark(benchmark::State& state) {
-  if (omp_get_num_procs() < 2) {
-    state.SkipWithError("machine_fork_join needs two cores");
-    return;
-  }
+  if (!hasTwoCores(state, "machine_fork_join")) return;
   useThreads(2);
   std::int64_t sink = 0;
   double seconds = 0.0;
@@ -141,8 +145,7 @@ void forkJoinBenchmark(benchmark::State& state) {
     }
     seconds += omp_get_wtime() - start;
   }
-  state.counters["region_ns"] =
-      seconds * 1e9 / (static_cast<double>(kRegions) * static_cast<double>(state.iterations()));
+  state.counters["region_ns"] = nsPerEvent(seconds, static_cast<double>(kRegions), state);
 }
 
 }  // namespace
