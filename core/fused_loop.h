@@ -9,51 +9,9 @@
 #include "displacement_watch.h"
 #include "handed_results.h"
 #include "parallel.h"
+#include "timed_choice.h"
 
 namespace dem {
-
-// Whether the fused step hands the results across its cut over
-// (handed_results.h). Which is faster depends on how far apart the cores are:
-// on a Zen 5 whose cores were 260-400 ns apart a round trip it took the race's
-// 15k step on 2 threads from 22.6 to 20.1 ns, while they were 57-72 ns apart
-// it made it 4 % slower. The bits are the same either way, so the step times
-// both now and then and keeps the faster, as the machine changes under it.
-class HandOverChoice {
- public:
-  static constexpr std::uint64_t kPeriod = 1024;  // calls from one trial to the next
-  static constexpr std::uint64_t kTrial = 32;     // calls each way in a trial
-  static constexpr std::uint64_t kSettle = 8;     // of which the first are not timed: the caches settle
-
-  // Whether call number `call` hands over: the first kTrial calls of each
-  // period do, the next kTrial do not, the rest as the last trial chose.
-  bool handsOver(std::uint64_t call) const {
-    const std::uint64_t phase = call % kPeriod;
-    return phase < kTrial ? true : phase < 2 * kTrial ? false : hand_over_;
-  }
-  // Call `call` took `seconds`; the last call of a trial makes the choice.
-  // Calls the step could not time are not recorded (a smaller team, say):
-  // a trial then compares the means of the calls it has, and one whose last
-  // call went unrecorded keeps the last choice, its times not carried on.
-  void record(std::uint64_t call, double seconds) {
-    const std::uint64_t phase = call % kPeriod;
-    if (phase >= 2 * kTrial || phase % kTrial < kSettle) return;
-    if (call / kPeriod != trial_) trial_ = call / kPeriod, with_ = without_ = {};
-    Times& side = phase < kTrial ? with_ : without_;
-    side.seconds += seconds, ++side.calls;
-    if (phase == 2 * kTrial - 1 && with_.calls > 0)
-      hand_over_ = with_.seconds * without_.calls <= without_.seconds * with_.calls;  // the means, without a division
-  }
-  bool chosen() const { return hand_over_; }
-
- private:
-  struct Times {
-    double seconds = 0.0;  // of the trial's timed calls one way
-    std::uint64_t calls = 0;
-  };
-  bool hand_over_ = true;
-  std::uint64_t trial_ = 0;  // the period whose calls with_ and without_ hold
-  Times with_, without_;
-};
 
 // Steps whose times the fused step's split sums before it moves the cut
 // between the threads (BlockSplit). On a Zen 5 whose cores were 300-390 ns
@@ -80,7 +38,14 @@ struct FusedLoop {
     std::uint64_t call = 0;
   };
   BlockSplit split{kFusedSplitPeriod};  // of the chunks (parallel.h's kChunkSize)
-  HandOverChoice hand_over;
+  // Whether the fused step hands the results across its cut over
+  // (handed_results.h). Which is faster depends on how far apart the cores are:
+  // on a Zen 5 whose cores were 260-400 ns apart a round trip it took the race's
+  // 15k step on 2 threads from 22.6 to 20.1 ns, while they were 57-72 ns apart
+  // it made it 4 % slower. The bits are the same either way, so the step times
+  // both now and then and keeps the faster, as the machine changes under it
+  // (timed_choice.h). Its first way hands them over.
+  TimedChoice hand_over;
   std::vector<Reaching> reaching;        // [thread]
   std::vector<HandedResults> handed;     // [thread]: the copies of earlier threads' slots it gathers
   std::vector<Done> found;               // [thread]: the call for which its handed slots are found

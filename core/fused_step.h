@@ -95,9 +95,9 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
   loop.prepare(threads);
   const std::uint64_t call = ++loop.calls;
   // Handed over where the size allows and the last trial found it faster
-  // (HandOverChoice); the copies are kept while not.
+  // (FusedLoop::hand_over); the copies are kept while not.
   const bool may_hand_over = n <= kHandedResultsUpToParticles && threads > 1;
-  const bool hand_over = may_hand_over && loop.hand_over.handsOver(call);
+  const bool hand_over = may_hand_over && loop.hand_over.firstWay(call);
   const double call_start = omp_get_wtime();
   bool timed = true;
 #pragma omp parallel

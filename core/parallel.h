@@ -86,6 +86,23 @@ class BlockSplit {
   std::size_t summed_blocks_ = 0;  // the block count they ran
 };
 
+// Runs the parallel regions opened in its scope on `team` threads: OpenMP's
+// setting for the calling thread, put back as it was at the scope's end.
+class ScopedTeam {
+ public:
+  explicit ScopedTeam(int team) : before_(omp_get_max_threads()) {
+    if (team != before_) omp_set_num_threads(team);
+  }
+  ~ScopedTeam() {
+    if (omp_get_max_threads() != before_) omp_set_num_threads(before_);
+  }
+  ScopedTeam(const ScopedTeam&) = delete;
+  ScopedTeam& operator=(const ScopedTeam&) = delete;
+
+ private:
+  int before_;
+};
+
 // A loop the step runs every time: its split between the threads, and room
 // for its partial results.
 template <class Partial = double>

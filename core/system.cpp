@@ -294,6 +294,14 @@ void System::reduceWallForces() {
 
 void System::step() {
   if (!(motion_.dt > 0.0)) throw TimeStepError("no time step set: call setTimeStep or useAutomaticTimeStep");
+  // A small system's step on the whole team or on one thread, as the last
+  // trial found faster.
+  const int threads = omp_get_max_threads();
+  const bool may_go_alone = threads > 1 && particles_.size() <= kTeamChoiceUpToParticles;
+  const bool alone = may_go_alone && !team_choice_.firstWay(steps_);
+  const ScopedTeam team(alone ? 1 : threads);
+  steps_alone_ += alone;
+  const double start = may_go_alone ? omp_get_wtime() : 0.0;
   updateNeighbours();
   const bool measure = stepMeasuresDisplacement();
   const PassDisplacement travel = std::visit(
@@ -308,6 +316,7 @@ void System::step() {
   recordTravel(travel, measure);
   reduceWallForces();
   for (Wall& w : walls_) w.advance(motion_.dt);
+  if (may_go_alone) team_choice_.record(steps_, omp_get_wtime() - start);
   time_ += motion_.dt;
   ++steps_;
 }

@@ -16,6 +16,7 @@
 #include "cell_grid.h"
 #include "contact_laws.h"
 #include "fused_loop.h"
+#include "timed_choice.h"
 #include "integrator.h"
 #include "pair_list.h"
 #include "particle_store.h"
@@ -135,6 +136,30 @@ class System {
   // The largest squared displacement of a particle since the force list's
   // refresh, or a bound of it, m^2.
   double displacementBound2() const { return max_displacement2_; }
+  // A system of up to kTeamChoiceUpToParticles particles runs some of its
+  // steps on one thread, when a trial finds that faster than the whole team
+  // (timed_choice.h): small systems pay more for the parallel region's fork and
+  // join and for the lines the threads hand each other than a thread's half of
+  // the work saves. On a Zen 5 the 673 spheres of the quick NGI case sheared
+  // 46 % faster on one thread than on two, the 1613 of the quick triaxial case
+  // about as fast, and the race's packing tiled to 2k particles 14 % slower
+  // (docs/performance.md, "A small system's step on one thread"). The bits do
+  // not depend on the team, so neither does any result.
+  static constexpr std::size_t kTeamChoiceUpToParticles = 4096;
+  // The first trial comes once the system has settled (the whole team's first
+  // steps, with their cold caches and untaught split, made a trial at step 0
+  // choose one thread where the whole team was 20 % faster), then one every
+  // kTeamChoicePeriod steps. A trial times whole steps, neighbour lists
+  // included: where rebuilds are frequent (a specimen's growth) two threads
+  // build them faster, which a trial of the passes alone missed (it chose one
+  // thread there, and the quick NGI case took 4 % longer). One thread must be
+  // faster by a tenth: a wrong choice costs a period.
+  static constexpr std::uint64_t kTeamChoiceFirstTrial = 1024;
+  static constexpr std::uint64_t kTeamChoicePeriod = 2048;
+  static constexpr double kTeamChoiceMargin = 0.1;
+  // Steps so far that ran on one thread while more were to hand (not state:
+  // a count for tests and benchmarks).
+  std::uint64_t stepsOnOneThread() const { return steps_alone_; }
   void step();
   void run(std::uint64_t steps) {
     for (std::uint64_t s = 0; s < steps; ++s) step();
@@ -231,6 +256,9 @@ class System {
   FusedLoop fused_loop_;
   std::vector<WallTotals> wall_sums_;                // reduceWallForces' running sums (not state: rewritten each step)
   StepSchedule schedule_ = StepSchedule::Automatic;  // a choice of schedule, not state: same bits either way
+  // First way: the whole team (not state: same bits either way).
+  TimedChoice team_choice_{{kTeamChoicePeriod, kTeamChoiceFirstTrial, kTeamChoiceMargin}};
+  std::uint64_t steps_alone_ = 0;                    // not state: see stepsOnOneThread
   double travel_before_refresh_ = 0.0;
   double auto_dt_safety_ = 0.0;  // > 0: automatic time step
   double time_ = 0.0;

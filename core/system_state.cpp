@@ -39,8 +39,9 @@ static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save 
 // is not saved either: a loaded list is a new list, with a new serial; nor
 // WallContactList::chunk_totals and chunk_touched, rewritten by every pass before they are read;
 // nor displacement_known_, step_travel_, watch_ and displacement_measures_:
-// when the step measures the displacement changes no bit (displacement_watch.h).)
-static_assert(sizeof(System) == 1952,
+// when the step measures the displacement changes no bit (displacement_watch.h);
+// nor team_choice_ and steps_alone_: the team a step runs on changes no bit.)
+static_assert(sizeof(System) == 2056,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 

@@ -162,52 +162,120 @@ TEST(FusedStep, TheDefaultScheduleFusesLargeSystemsAndSingleThreads) {
   EXPECT_FALSE(big.fusedPasses());
 }
 
-// The fused step times both ways of passing the cut's results (handed over or
-// read where they lie) in a trial each period and keeps the faster; the
-// first calls of each way settle the caches and are not counted.
-TEST(HandOverChoice, KeepsTheWayItsLastTrialFoundFaster) {
-  using C = HandOverChoice;
+// A timed choice (the fused step's handing over of the cut's results, a
+// small system's team) times both ways in a trial each period and keeps the
+// faster; the first calls of each way settle the caches and are not counted.
+TEST(TimedChoice, KeepsTheWayItsLastTrialFoundFaster) {
+  using C = TimedChoice;
   const auto runPeriod = [](C& choice, std::uint64_t period, double with_s, double without_s) {
     for (std::uint64_t phase = 0; phase < C::kPeriod; ++phase) {
       const std::uint64_t call = period * C::kPeriod + phase;
-      const bool hands_over = choice.handsOver(call);
+      const bool first = choice.firstWay(call);
       const bool expected = phase < C::kTrial ? true : phase < 2 * C::kTrial ? false : choice.chosen();
-      EXPECT_EQ(hands_over, expected) << phase;
+      EXPECT_EQ(first, expected) << phase;
       // The settling calls of each way are slow, whichever it is.
       const double settle = phase % C::kTrial < C::kSettle && phase < 2 * C::kTrial ? 1.0 : 0.0;
-      choice.record(call, (hands_over ? with_s : without_s) + settle);
+      choice.record(call, (first ? with_s : without_s) + settle);
     }
   };
   C choice;
-  EXPECT_TRUE(choice.chosen());  // before any trial: hand over
+  EXPECT_TRUE(choice.chosen());  // before any trial: the first way
   runPeriod(choice, 0, 2.0e-4, 1.8e-4);
-  EXPECT_FALSE(choice.chosen());  // reading them where they lie was faster
+  EXPECT_FALSE(choice.chosen());  // the second way was faster
   runPeriod(choice, 1, 2.0e-4, 2.3e-4);
-  EXPECT_TRUE(choice.chosen());  // the machine changed: handing over is faster again
+  EXPECT_TRUE(choice.chosen());  // the machine changed: the first way is faster again
   // A settling call ten times slower than the rest does not sway it.
   C settled;
   for (std::uint64_t call = 0; call < 2 * C::kTrial; ++call) {
     const bool settling = call % C::kTrial < C::kSettle;
-    settled.record(call, settled.handsOver(call) ? (settling ? 2e-3 : 1.9e-4) : 2.0e-4);
+    settled.record(call, settled.firstWay(call) ? (settling ? 2e-3 : 1.9e-4) : 2.0e-4);
   }
   EXPECT_TRUE(settled.chosen());
   // A trial whose deciding call went untimed decides nothing, and its times
-  // do not weigh in the next trial: there reading the slots where they lie is
-  // faster, though the first trial's sums alone would have said otherwise.
+  // do not weigh in the next trial: there the second way is faster, though
+  // the first trial's sums alone would have said otherwise.
   C unfinished;
   for (std::uint64_t call = 0; call + 1 < 2 * C::kTrial; ++call)
-    unfinished.record(call, unfinished.handsOver(call) ? 1.0e-4 : 1.0e-3);
+    unfinished.record(call, unfinished.firstWay(call) ? 1.0e-4 : 1.0e-3);
   EXPECT_TRUE(unfinished.chosen());  // no choice made: still the first
   runPeriod(unfinished, 1, 2.0e-4, 1.0e-4);
   EXPECT_FALSE(unfinished.chosen());
   // Unequal counts compare by their means: one way lost its first half.
   C uneven;
   for (std::uint64_t call = 0; call < 2 * C::kTrial; ++call) {
-    const bool with = uneven.handsOver(call);
+    const bool with = uneven.firstWay(call);
     if (with && call < C::kTrial / 2) continue;
     uneven.record(call, with ? 2.2e-4 : 2.1e-4);
   }
   EXPECT_FALSE(uneven.chosen());  // 2.2e-4 a call against 2.1e-4, though its fewer calls sum to less
+  // A longer period whose first trial comes later: the first way until then,
+  // the trial, then the choice until the next trial.
+  const std::uint64_t at = 100;
+  C later({4 * C::kPeriod, at});
+  EXPECT_EQ(later.period(), 4 * C::kPeriod);
+  for (std::uint64_t call = 0; call < at + 2 * C::kTrial; ++call) {
+    if (call < at) {
+      EXPECT_TRUE(later.firstWay(call)) << call;
+    }
+    later.record(call, call < at ? 1.0 : later.firstWay(call) ? 3e-4 : 1e-4);  // untimed before the trial
+  }
+  EXPECT_FALSE(later.chosen());
+  EXPECT_FALSE(later.firstWay(at + C::kPeriod)) << "no trial at the default period's calls";
+  EXPECT_TRUE(later.firstWay(at + 4 * C::kPeriod)) << "the next trial";
+  EXPECT_FALSE(later.firstWay(at + 4 * C::kPeriod + C::kTrial));
+  // With a margin the second way must be faster by more than it.
+  const auto trialWithMargin = [](double first_s, double second_s) {
+    C c({C::kPeriod, 0, 0.1});
+    for (std::uint64_t call = 0; call < 2 * C::kTrial; ++call) c.record(call, c.firstWay(call) ? first_s : second_s);
+    return c.chosen();
+  };
+  EXPECT_TRUE(trialWithMargin(1.05e-4, 1.0e-4)) << "5 % faster is within the margin";
+  EXPECT_FALSE(trialWithMargin(1.2e-4, 1.0e-4)) << "20 % faster is not";
+}
+
+// A small system runs its trial steps (and, where the trial found it faster,
+// the rest) on one thread while more are to hand, a large one never; either
+// way the bits are those of one thread, and OpenMP's setting is left as it was.
+TEST(TeamChoice, ASmallSystemOnTwoThreadsStepsAloneAtTimesWithTheBitsOfOneThread) {
+  const auto run = [](int threads, int per_side, std::uint64_t steps) {
+    omp_set_num_threads(threads);
+    System s = makeSystem(sandLaw(), 2e-5, 0.7);
+    const double r = 1e-4, squeeze = 0.002;
+    addSqueezedLattice(s, per_side, r, squeeze, 0.002, 0.5, 7);
+    addBoxWalls(s, latticeSide(per_side, r, squeeze), 1e6, 0.475);
+    s.walls()[5].velocity = Eigen::Vector3d(0.2, 0.0, -1.0);
+    s.setTimeStep(1e-8);
+    s.run(steps);
+    EXPECT_EQ(omp_get_max_threads(), threads) << "the step put OpenMP's thread count back";
+    std::pair<std::vector<double>, std::uint64_t> out;
+    for (std::size_t c = 0; c < ParticleStore::kArrayCount; ++c) {
+      const auto& col = s.particles().rawArray(c);
+      out.first.insert(out.first.end(), col.begin(), col.end());
+    }
+    for (std::size_t i = 0; i < s.particles().size(); ++i) {
+      const Eigen::Vector3d f = netForce(s, i);
+      out.first.insert(out.first.end(), {f.x(), f.y(), f.z()});
+    }
+    for (const Wall& w : s.walls()) out.first.insert(out.first.end(), {w.force.x(), w.force.y(), w.force.z()});
+    out.second = s.stepsOnOneThread();
+    return out;
+  };
+  // 216 spheres through three trials: each trial's second way runs alone,
+  // and the choice may keep it so; no step before the first trial does.
+  const std::uint64_t steps = System::kTeamChoiceFirstTrial + 2 * System::kTeamChoicePeriod + 2 * TimedChoice::kTrial;
+  const auto one = run(1, 6, steps);
+  EXPECT_EQ(one.second, 0u) << "one thread has no team to leave";
+  const auto two = run(2, 6, steps);
+  EXPECT_TRUE(bitwiseEqual(one.first, two.first));
+  EXPECT_GE(two.second, 3 * TimedChoice::kTrial);
+  EXPECT_LE(two.second, steps - System::kTeamChoiceFirstTrial - 3 * TimedChoice::kTrial)
+      << "each trial's first way runs on the whole team, and every step before the first trial";
+  // Before the first trial the whole team, at any size.
+  EXPECT_EQ(run(2, 6, System::kTeamChoiceFirstTrial).second, 0u);
+  // 4913 spheres, beyond kTeamChoiceUpToParticles: the whole team through the first trial.
+  ASSERT_GT(17u * 17u * 17u, System::kTeamChoiceUpToParticles);
+  EXPECT_EQ(run(2, 17, System::kTeamChoiceFirstTrial + 2 * TimedChoice::kTrial).second, 0u);
+  omp_set_num_threads(omp_get_num_procs());
 }
 
 // The step's split of blocks between threads follows the threads' speed.
