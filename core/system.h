@@ -16,11 +16,11 @@
 #include "cell_grid.h"
 #include "contact_laws.h"
 #include "fused_loop.h"
-#include "timed_choice.h"
 #include "integrator.h"
 #include "pair_list.h"
 #include "particle_store.h"
 #include "particle_update.h"
+#include "timed_choice.h"
 #include "wall_contact_list.h"
 #include "walls.h"
 
@@ -140,9 +140,10 @@ class System {
   // steps on one thread, when a trial finds that faster than the whole team
   // (timed_choice.h): small systems pay more for the parallel region's fork and
   // join and for the lines the threads hand each other than a thread's half of
-  // the work saves. On a Zen 5 the 673 spheres of the quick NGI case sheared
-  // 46 % faster on one thread than on two, the 1613 of the quick triaxial case
-  // about as fast, and the race's packing tiled to 2k particles 14 % slower
+  // the work saves. On a Zen 5 whose cores were far apart (300-450 ns a round
+  // trip) the 673 spheres of the quick NGI case sheared 46 % faster on one
+  // thread than on two, while the 1613 of the quick triaxial case ran 13 %
+  // slower on one, and the race's packing tiled to 2k particles 14 % slower
   // (docs/performance.md, "A small system's step on one thread"). The bits do
   // not depend on the team, so neither does any result.
   static constexpr std::size_t kTeamChoiceUpToParticles = 4096;
@@ -258,7 +259,7 @@ class System {
   StepSchedule schedule_ = StepSchedule::Automatic;  // a choice of schedule, not state: same bits either way
   // First way: the whole team (not state: same bits either way).
   TimedChoice team_choice_{{kTeamChoicePeriod, kTeamChoiceFirstTrial, kTeamChoiceMargin}};
-  std::uint64_t steps_alone_ = 0;                    // not state: see stepsOnOneThread
+  std::uint64_t steps_alone_ = 0;  // not state: see stepsOnOneThread
   double travel_before_refresh_ = 0.0;
   double auto_dt_safety_ = 0.0;  // > 0: automatic time step
   double time_ = 0.0;
