@@ -295,9 +295,10 @@ void System::reduceWallForces() {
 void System::step() {
   if (!(motion_.dt > 0.0)) throw TimeStepError("no time step set: call setTimeStep or useAutomaticTimeStep");
   // A small system's step on the whole team or on one thread, as the last
-  // trial found faster.
+  // trial found faster; not inside a parallel region, whose nested teams the
+  // trial could not time for what they are.
   const int threads = omp_get_max_threads();
-  const bool may_go_alone = threads > 1 && particles_.size() <= kTeamChoiceUpToParticles;
+  const bool may_go_alone = threads > 1 && particles_.size() <= kTeamChoiceUpToParticles && !omp_in_parallel();
   const bool alone = may_go_alone && !team_choice_.firstWay(steps_);
   const ScopedTeam team(alone ? 1 : threads);
   steps_alone_ += alone;

@@ -120,7 +120,9 @@ class System {
   // (docs/performance.md).
   static constexpr std::size_t kFusedStepFromParticles = 10000;
   void setStepSchedule(StepSchedule schedule) { schedule_ = schedule; }
-  // Whether the next step runs fused (on the threads omp_get_max_threads() gives).
+  // Whether the next step runs fused (on the threads omp_get_max_threads()
+  // gives; a small system's steps on one thread run fused whatever it says,
+  // as on a team of one).
   bool fusedPasses() const {
     if (schedule_ != StepSchedule::Automatic) return schedule_ == StepSchedule::Fused;
     return particles_.size() >= kFusedStepFromParticles || omp_get_max_threads() == 1;
@@ -153,8 +155,8 @@ class System {
   // kTeamChoicePeriod steps. A trial times whole steps, neighbour lists
   // included: where rebuilds are frequent (a specimen's growth) two threads
   // build them faster, which a trial of the passes alone missed (it chose one
-  // thread there, and the quick NGI case took 4 % longer). One thread must be
-  // faster by a tenth: a wrong choice costs a period.
+  // thread there, and the quick NGI case took 4 % longer). The whole team must
+  // take more than 1.1 times as long as one thread: a wrong choice costs a period.
   static constexpr std::uint64_t kTeamChoiceFirstTrial = 1024;
   static constexpr std::uint64_t kTeamChoicePeriod = 2048;
   static constexpr double kTeamChoiceMargin = 0.1;

@@ -20,7 +20,7 @@ class TimedChoice {
   struct Settings {
     std::uint64_t period = kPeriod;
     std::uint64_t first_trial = 0;   // the call of the first trial (the first way until then)
-    double second_way_margin = 0.0;  // the second way is chosen when faster by more than this fraction
+    double second_way_margin = 0.0;  // the second way is chosen when the first takes more than (1 + this) times as long
   };
   TimedChoice() = default;
   explicit TimedChoice(const Settings& settings) : settings_(settings) {

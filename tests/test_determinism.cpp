@@ -272,6 +272,18 @@ TEST(TeamChoice, ASmallSystemOnTwoThreadsStepsAloneAtTimesWithTheBitsOfOneThread
       << "each trial's first way runs on the whole team, and every step before the first trial";
   // Before the first trial the whole team, at any size.
   EXPECT_EQ(run(2, 6, System::kTeamChoiceFirstTrial).second, 0u);
+  // Inside a parallel region no trial: its nested teams are not the step's to time.
+  std::uint64_t nested_alone = 1;
+  bool in_parallel = false;
+#pragma omp parallel num_threads(2)
+#pragma omp single
+  {
+    in_parallel = omp_in_parallel();  // not when the runtime gave the region one thread
+    nested_alone = run(2, 6, System::kTeamChoiceFirstTrial + 2 * TimedChoice::kTrial).second;
+  }
+  if (in_parallel) {
+    EXPECT_EQ(nested_alone, 0u);
+  }
   // 4913 spheres, beyond kTeamChoiceUpToParticles: the whole team through the first trial.
   ASSERT_GT(17u * 17u * 17u, System::kTeamChoiceUpToParticles);
   EXPECT_EQ(run(2, 17, System::kTeamChoiceFirstTrial + 2 * TimedChoice::kTrial).second, 0u);
