@@ -155,7 +155,7 @@ class System {
   // kTeamChoicePeriod steps. A trial times whole steps, neighbour lists
   // included: where rebuilds are frequent (a specimen's growth) two threads
   // build them faster, which a trial of the passes alone missed (it chose one
-  // thread there, and the quick NGI case took 4 % longer). The whole team must
+  // thread there, and the quick NGI case took 5-6 % longer). The whole team must
   // take more than 1.1 times as long as one thread: a wrong choice costs a period.
   static constexpr std::uint64_t kTeamChoiceFirstTrial = 1024;
   static constexpr std::uint64_t kTeamChoicePeriod = 2048;
