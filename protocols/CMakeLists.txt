@@ -25,6 +25,7 @@ add_library(dem_protocols
   specimen.cpp
   stop_request.cpp
   sweep_file.cpp
+  sweep_jobs.cpp
   sweep_run.cpp
   triaxial.cpp
   units.cpp)

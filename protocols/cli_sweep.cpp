@@ -1,5 +1,8 @@
 #include "cli_sweep.h"
 
+#include <omp.h>
+
+#include <algorithm>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -21,6 +24,7 @@ struct SweepArgs {
   std::string sweep_file;
   std::string out;
   int threads = 0;
+  int jobs = 1;
   bool list = false;
   bool summary_only = false;
 };
@@ -42,7 +46,12 @@ its result); the exit status is 1 if a point failed or is missing. Points that d
 acting from the start of shear (loading, [triaxial], [static_shear], [cyclic]) share one prepared
 specimen through DIR/specimens/: the first to finish consolidation keeps it, the others start their
 shear from it (the same bits they would have prepared themselves; order such points one after another
-when running them in parallel).
+when running them in parallel yourself).
+
+--jobs N runs N points at once, each a `dem run` process with its progress in its folder's
+sweep_log.txt, on --threads threads each (default: the cores shared out, 1 each for --jobs 2 on 2
+cores). Points that share a specimen wait until the first of them has stored it. Ctrl-C or SIGTERM
+makes every running point write its checkpoint and stop; run the same command again to continue.
 
 Running the points elsewhere: --list prints one complete `dem run <the point's case file> ... --resume`
 command per point, one per line, so
@@ -52,24 +61,30 @@ run them (again: finished points are skipped, killed ones resume), and then
   dem sweep s.toml --summary-only
 writes the summary from the folders. Give --list and --summary-only the same --out.)";
 
-// One word for a POSIX shell, whatever it holds.
+// One word for a POSIX shell, whatever it holds (bare when nothing in it is special).
 std::string shellQuote(const std::string& word) {
+  constexpr std::string_view kPlain = "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-+=.,/:@%";
+  if (!word.empty() && word.find_first_not_of(kPlain) == std::string::npos) return word;
   std::string out = "'";
   for (const char c : word) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return out + "'";
 }
 
-void listCommands(const Sweep& sweep, const fs::path& out, int threads) {
+fs::path thisBinary() {
   std::error_code ec;
   fs::path dem = fs::read_symlink("/proc/self/exe", ec);
   if (ec) throw std::runtime_error("cannot find the dem binary's path (/proc/self/exe): " + ec.message());
+  return dem;
+}
+
+void listCommands(const Sweep& sweep, const fs::path& out, int threads) {
   const fs::path root = fs::absolute(out).lexically_normal();
   for (const SweepPoint& p : sweep.points) {
-    std::string line = shellQuote(dem.string()) + " run " + shellQuote(p.case_file.string()) + " --out " +
-                       shellQuote(pointFolder(root, p).string()) + " --resume --specimens " +
-                       shellQuote(sweepSpecimenStore(root).string());
-    if (threads > 0) line += " --threads " + std::to_string(threads);
-    for (const std::string& a : p.assignments()) line += " --set " + shellQuote(a);
+    std::string line;
+    for (const std::string& word : pointRunCommand(thisBinary(), root, p, threads)) {
+      if (!line.empty()) line += ' ';
+      line += shellQuote(word);
+    }
     std::cout << line << '\n';
   }
 }
@@ -84,9 +99,17 @@ void addSweepCommand(CLI::App& app) {
   cmd->add_option("--out", args->out, "output folder (default: out/<sweep name>)");
   cmd->add_option("--threads", args->threads, "OpenMP threads per point (default: OpenMP's default)")
       ->check(threadCountValidator());
+  CLI::Option* jobs =
+      cmd->add_option("--jobs", args->jobs,
+                      "points run at once, each a `dem run` of its own (default 1; with more, --threads defaults to "
+                      "the cores shared out)")
+          ->check(threadCountValidator());
   CLI::Option* list =
-      cmd->add_flag("--list", args->list, "print one `dem run` shell command per point instead of running");
-  cmd->add_flag("--summary-only", args->summary_only, "only write the summary from the point folders")->excludes(list);
+      cmd->add_flag("--list", args->list, "print one `dem run` shell command per point instead of running")
+          ->excludes(jobs);
+  cmd->add_flag("--summary-only", args->summary_only, "only write the summary from the point folders")
+      ->excludes(list)
+      ->excludes(jobs);
   cmd->callback([args] {
     const Sweep sweep = readSweepFile(args->sweep_file);
     const fs::path out = args->out.empty() ? fs::path("out") / sweep.name : fs::path(args->out);
@@ -103,6 +126,10 @@ void addSweepCommand(CLI::App& app) {
       SweepOptions o;
       o.out_dir = out;
       o.threads = args->threads;
+      o.jobs = args->jobs;
+      // Jobs on the cores each would otherwise ask for all of them.
+      if (o.jobs > 1 && o.threads == 0) o.threads = std::max(1, omp_get_num_procs() / o.jobs);
+      if (o.jobs > 1) o.dem_binary = thisBinary();
       o.log = &std::cerr;
       o.interactive = isTerminal(std::cerr);
       installStopHandlers();

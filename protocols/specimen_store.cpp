@@ -69,6 +69,12 @@ std::optional<StoredSpecimen> findStoredSpecimen(const fs::path& store, const Ca
   return s;
 }
 
+bool holdsSpecimen(const fs::path& store, const Case& c) {
+  const fs::path folder = store / preparationKey(c);
+  std::error_code ec;
+  return fs::is_regular_file(folder / kStateFile, ec) && readAll(folder / kPreparationFile) == c.preparationToml();
+}
+
 fs::path storeSpecimen(const fs::path& store, const Case& c, const std::string& state,
                        const std::vector<fs::path>& snapshots) {
   const fs::path folder = store / preparationKey(c);

@@ -35,6 +35,10 @@ std::string preparationKey(const Case& c);
 // The stored specimen of this case's preparation, if the store holds one.
 std::optional<StoredSpecimen> findStoredSpecimen(const std::filesystem::path& store, const Case& c);
 
+// Whether the store holds this case's prepared specimen, without reading its
+// state (what a sweep's jobs poll while one of them prepares it).
+bool holdsSpecimen(const std::filesystem::path& store, const Case& c);
+
 // Keeps a prepared specimen; returns its folder. Another run that stored the
 // same preparation first wins (theirs are the same bits). Throws
 // std::runtime_error if the store cannot be written.

@@ -1,7 +1,5 @@
 #include "sweep_run.h"
 
-#include "stop_request.h"
-
 #include <array>
 #include <charconv>
 #include <chrono>
@@ -14,6 +12,7 @@
 #include "case_run.h"
 #include "hdf5_handles.h"
 #include "stop_request.h"
+#include "sweep_jobs.h"
 
 namespace dem {
 
@@ -23,16 +22,11 @@ namespace {
 
 constexpr char kSummaryFormat[] = "dem-sweep-summary";
 constexpr int kSummaryVersion = 1;
-constexpr char kErrorFile[] = "sweep_error.txt";
 
 std::string roundTrip(double x) {
   std::array<char, 32> buf;
   const auto [end, ec] = std::to_chars(buf.data(), buf.data() + buf.size(), x);
   return std::string(buf.data(), end);
-}
-
-std::string label(const Sweep& sweep, const SweepPoint& p) {
-  return "point " + std::to_string(p.index + 1) + "/" + std::to_string(sweep.points.size()) + " (" + p.folder + ")";
 }
 
 std::string readSmallFile(const fs::path& path) {
@@ -42,43 +36,6 @@ std::string readSmallFile(const fs::path& path) {
   std::string text = s.str();
   while (!text.empty() && (text.back() == '\n' || text.back() == '\r')) text.pop_back();
   return text;
-}
-
-// What a point's folder holds, read without running anything.
-PointRecord inspectPoint(const SweepPoint& p, const fs::path& folder) {
-  PointRecord r;
-  const fs::path result = resultPath(folder);
-  std::error_code ec;
-  if (isCompleteResult(result)) {
-    try {
-      ResultFile file = readResultFile(result);
-      // runCase's resume accepts any finished result; an edited sweep or case must not pass for the old one.
-      if (!isSameCase(file.meta.case_text, p.resolved)) {
-        r.status = PointStatus::Failed;
-        r.message = result.string() +
-                    " holds a run of a different case (the sweep or its case file changed since); delete " +
-                    folder.string() + " to run the point again";
-        return r;
-      }
-      r.status = PointStatus::Finished;
-      r.summary = std::move(file.summary);
-    } catch (const std::exception& e) {
-      r.status = PointStatus::Failed;
-      r.message = e.what();
-    }
-    return r;
-  }
-  if (fs::exists(folder / kErrorFile, ec)) {
-    r.status = PointStatus::Failed;
-    r.message = readSmallFile(folder / kErrorFile);
-    return r;
-  }
-  r.status = PointStatus::Missing;
-  r.message = fs::exists(checkpointPath(folder), ec)
-                  ? "unfinished: a checkpoint is there (killed, or still running); run the sweep or the point's "
-                    "`dem run ... --resume` again to continue"
-                  : "not run";
-  return r;
 }
 
 // ---- the summary table
@@ -362,18 +319,81 @@ const char* pointStatusName(PointStatus s) {
 
 fs::path pointFolder(const fs::path& out_dir, const SweepPoint& p) { return out_dir / p.folder; }
 fs::path sweepSpecimenStore(const fs::path& out_dir) { return out_dir / "specimens"; }
+std::string pointLabel(const Sweep& sweep, const SweepPoint& p) {
+  return "point " + std::to_string(p.index + 1) + "/" + std::to_string(sweep.points.size()) + " (" + p.folder + ")";
+}
+
+fs::path sweepErrorPath(const fs::path& point_folder) { return point_folder / "sweep_error.txt"; }
+
+PointRecord inspectPoint(const SweepPoint& p, const fs::path& folder) {
+  PointRecord r;
+  const fs::path result = resultPath(folder);
+  std::error_code ec;
+  if (isCompleteResult(result)) {
+    try {
+      ResultFile file = readResultFile(result);
+      // runCase's resume accepts any finished result; an edited sweep or case must not pass for the old one.
+      if (!isSameCase(file.meta.case_text, p.resolved)) {
+        r.status = PointStatus::Failed;
+        r.message = result.string() +
+                    " holds a run of a different case (the sweep or its case file changed since); delete " +
+                    folder.string() + " to run the point again";
+        return r;
+      }
+      r.status = PointStatus::Finished;
+      r.summary = std::move(file.summary);
+    } catch (const std::exception& e) {
+      r.status = PointStatus::Failed;
+      r.message = e.what();
+    }
+    return r;
+  }
+  if (fs::exists(sweepErrorPath(folder), ec)) {
+    r.status = PointStatus::Failed;
+    r.message = readSmallFile(sweepErrorPath(folder));
+    return r;
+  }
+  r.status = PointStatus::Missing;
+  r.message = fs::exists(checkpointPath(folder), ec)
+                  ? "unfinished: a checkpoint is there (killed, or still running); run the sweep or the point's "
+                    "`dem run ... --resume` again to continue"
+                  : "not run";
+  return r;
+}
+
+std::vector<std::string> pointRunCommand(const fs::path& dem_binary, const fs::path& out_dir, const SweepPoint& p,
+                                         int threads) {
+  std::vector<std::string> words = {dem_binary.string(),
+                                    "run",
+                                    p.case_file.string(),
+                                    "--out",
+                                    pointFolder(out_dir, p).string(),
+                                    "--resume",
+                                    "--specimens",
+                                    sweepSpecimenStore(out_dir).string()};
+  if (threads > 0) words.insert(words.end(), {"--threads", std::to_string(threads)});
+  for (const std::string& a : p.assignments()) words.insert(words.end(), {"--set", a});
+  return words;
+}
 
 SweepReport runSweep(const Sweep& sweep, const SweepOptions& o) {
   if (o.out_dir.empty()) throw std::invalid_argument("runSweep: no output folder given");
+  if (o.jobs < 1) throw std::invalid_argument("runSweep: jobs must be at least 1");
+  if (o.jobs > 1 && o.dem_binary.empty()) throw std::invalid_argument("runSweep: jobs > 1 needs the dem binary");
   std::ostream& log = o.log ? *o.log : std::cerr;
   fs::create_directories(o.out_dir);
   log << "sweep " << sweep.name << ": " << sweep.points.size() << " points";
   if (sweep.multi_case) log << " of " << sweep.case_files.size() << " case files";
-  log << " into " << o.out_dir.string() << '\n';
+  log << " into " << o.out_dir.string();
+  if (o.jobs > 1)
+    log << ", " << o.jobs << " at a time"
+        << (o.threads > 0 ? " on " + std::to_string(o.threads) + " thread" + (o.threads > 1 ? "s" : "") + " each" : "");
+  log << '\n';
   std::vector<PointRecord> records;
+  std::vector<std::size_t> for_jobs;  // the points left to run, with jobs > 1
   for (const SweepPoint& p : sweep.points) {
     const fs::path folder = pointFolder(o.out_dir, p);
-    const std::string name = label(sweep, p);
+    const std::string name = pointLabel(sweep, p);
     std::error_code ec;
     if (isCompleteResult(resultPath(folder))) {
       records.push_back(inspectPoint(p, folder));
@@ -384,10 +404,15 @@ SweepReport runSweep(const Sweep& sweep, const SweepOptions& o) {
       log.flush();
       continue;
     }
+    if (o.jobs > 1) {
+      for_jobs.push_back(records.size());
+      records.emplace_back();  // filled in by the jobs
+      continue;
+    }
     const bool resuming = fs::exists(checkpointPath(folder), ec);
     log << name << (resuming ? ": resuming from its checkpoint" : ": running") << '\n';
     log.flush();
-    fs::remove(folder / kErrorFile, ec);
+    fs::remove(sweepErrorPath(folder), ec);
     const auto t0 = std::chrono::steady_clock::now();
     try {
       RunOptions run;
@@ -412,12 +437,13 @@ SweepReport runSweep(const Sweep& sweep, const SweepOptions& o) {
       r.status = PointStatus::Failed;
       r.message = e.what();
       // Kept in the folder so --summary-only still knows why.
-      std::ofstream(folder / kErrorFile, std::ios::trunc) << r.message << '\n';
+      std::ofstream(sweepErrorPath(folder), std::ios::trunc) << r.message << '\n';
       log << name << ": failed: " << r.message << '\n';
       records.push_back(std::move(r));
     }
     log.flush();
   }
+  if (!for_jobs.empty()) runPointsAsJobs(sweep, for_jobs, o, log, records);
   SweepReport report = finishReport(sweep, o.out_dir, std::move(records));
   log << "sweep " << sweep.name << ": " << report.finished << " finished, " << report.failed << " failed; summary in "
       << report.csv.string() << " and " << report.h5.string() << '\n';

@@ -1,11 +1,13 @@
 // `dem sweep`: every point of a sweep run one after the other in this process
 // (each through runCase with resume, so a finished point is skipped and a
-// killed one continues from its checkpoint), then the summary table of the
+// killed one continues from its checkpoint), or several at a time as `dem run`
+// processes of their own (--jobs, sweep_jobs.h), then the summary table of the
 // whole study. The same summary can be collected from the point folders alone,
 // after the points were run elsewhere (`dem sweep --list | parallel`).
 //
 // <out>/<point folder>/    what `dem run --out <point folder>` leaves: result.h5, ...;
-//                          sweep_error.txt when the point failed in a sweep (its message)
+//                          sweep_error.txt when the point failed in a sweep (its message);
+//                          sweep_log.txt, the run's progress, when it ran as a job
 // <out>/summary.csv        one row per point, in point order. Columns:
 //                            index, folder, case (only for cases = [...]: the case.name of the
 //                            point's case file, as its folder starts), one per swept key (named
@@ -44,9 +46,11 @@ namespace dem {
 
 struct SweepOptions {
   std::filesystem::path out_dir;
-  int threads = 0;              // 0: OpenMP's default
-  std::ostream* log = nullptr;  // point lines and the runs' progress (nullptr: standard error)
-  bool interactive = false;     // the runs rewrite one progress line (a terminal)
+  int threads = 0;                   // 0: OpenMP's default
+  int jobs = 1;                      // points run at once; more than 1: each a `dem run` process
+  std::filesystem::path dem_binary;  // the `dem` the jobs run (needed for jobs > 1)
+  std::ostream* log = nullptr;       // point lines and the runs' progress (nullptr: standard error)
+  bool interactive = false;          // the runs rewrite one progress line (a terminal)
 };
 
 enum class PointStatus { Finished, Failed, Missing };
@@ -73,6 +77,18 @@ SweepReport collectSweep(const Sweep& sweep, const std::filesystem::path& out_di
 
 // The folder of a point.
 std::filesystem::path pointFolder(const std::filesystem::path& out_dir, const SweepPoint& p);
+// "point 3/8 (002_friction=0.5)", as the sweep's log names a point.
+std::string pointLabel(const Sweep& sweep, const SweepPoint& p);
+// Where a point that failed in a sweep keeps its message.
+std::filesystem::path sweepErrorPath(const std::filesystem::path& point_folder);
+// What a point's folder holds (finished with its summary, failed and why, or
+// missing), read without running anything.
+PointRecord inspectPoint(const SweepPoint& p, const std::filesystem::path& folder);
+// The words of the `dem run` command that runs a point into its folder under
+// out_dir (absolute) and resumes it if it was killed: what --list prints and
+// what a job runs. threads 0 leaves --threads out.
+std::vector<std::string> pointRunCommand(const std::filesystem::path& dem_binary, const std::filesystem::path& out_dir,
+                                         const SweepPoint& p, int threads);
 // Where a sweep's points share their prepared specimens (specimen_store.h):
 // points that differ only in what acts from the start of shear prepare one.
 std::filesystem::path sweepSpecimenStore(const std::filesystem::path& out_dir);

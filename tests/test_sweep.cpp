@@ -1,7 +1,8 @@
 // `dem sweep`: expansion of a sweep file into points (grid x list, stable
 // folder names, values that round-trip), one clear message per bad input, and
-// whole sweeps of a tiny case: run, skip, rerun, resume after SIGKILL, and
-// GNU parallel over `--list` giving the same summary as the in-process sweep.
+// whole sweeps of a tiny case: run, skip, rerun, resume after SIGKILL, GNU
+// parallel over `--list` and the sweep's own jobs (--jobs) giving the same
+// summary as the in-process sweep.
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <hdf5.h>
@@ -19,6 +20,7 @@
 #include <thread>
 
 #include "case_run.h"
+#include "stop_request.h"
 #include "sweep_file.h"
 #include "sweep_run.h"
 
@@ -104,11 +106,14 @@ class SweepTest : public ::testing::Test {
     return "";
   }
 
-  SweepReport run(const Sweep& s, const fs::path& out, std::string* log = nullptr) {
+  // jobs > 1: the points run as `dem run` processes of the built binary.
+  SweepReport run(const Sweep& s, const fs::path& out, std::string* log = nullptr, int jobs = 1) {
     std::ostringstream text;
     SweepOptions o;
     o.out_dir = out;
     o.threads = 1;
+    o.jobs = jobs;
+    o.dem_binary = DEM_BINARY;
     o.log = &text;
     SweepReport r = runSweep(s, o);
     if (log) *log = text.str();
@@ -593,7 +598,8 @@ TEST_F(SweepTest, RunningAgainSkipsFinishedAndRerunsOnlyWhatIsGone) {
   EXPECT_NE(log.find("point 1/2 (000_friction=0.3): skipped (finished)"), std::string::npos) << log;
   EXPECT_NE(log.find("point 2/2 (001_friction=0.5): running"), std::string::npos) << log;
   EXPECT_NE(log.find("prepared by a run with the same preparation"), std::string::npos)
-      << "the rerun point starts from the specimen it stored:\n" << log;
+      << "the rerun point starts from the specimen it stored:\n"
+      << log;
   EXPECT_EQ(mtime(r0), t0);
   EXPECT_TRUE(isCompleteResult(r1));
   EXPECT_EQ(comparableCsv(out / "summary.csv"), before);  // the rerun gives the same numbers
@@ -739,6 +745,161 @@ TEST_F(SweepTest, GnuParallelOverTheListGivesTheSameSummary) {
   ASSERT_EQ(a.size(), 3u);
   EXPECT_EQ(a, b);
   for (std::size_t k = 1; k < a.size(); ++k) EXPECT_EQ(a[k][column(a[0], "status")], "finished");
+}
+
+// ---- several points at a time: --jobs
+
+TEST_F(SweepTest, JobsGiveTheSameSummaryAsOnePointAtATime) {
+  const Sweep s = readSweepFile(writeSweep(kHead + "[grid]\n\"material.friction\" = [0.3, 0.4, 0.5]\n"));
+  std::string log;
+  const SweepReport r = run(s, dir_ / "jobs", &log, 2);
+  EXPECT_EQ(r.finished, 3u);
+  EXPECT_NE(log.find("3 points into"), std::string::npos) << log;
+  EXPECT_NE(log.find("2 at a time on 1 thread each"), std::string::npos) << log;
+  for (const SweepPoint& p : s.points) {
+    const fs::path folder = dir_ / "jobs" / p.folder;
+    EXPECT_NE(log.find(pointLabel(s, p) + ": running (its progress in " + (folder / "sweep_log.txt").string() + ")"),
+              std::string::npos)
+        << log;
+    EXPECT_NE(log.find(pointLabel(s, p) + ": finished in"), std::string::npos) << log;
+    EXPECT_NE(readText(folder / "sweep_log.txt").find("done: " + resultPath(folder).string()), std::string::npos)
+        << readText(folder / "sweep_log.txt");
+  }
+  run(s, dir_ / "one_at_a_time");
+  const auto a = comparableCsv(dir_ / "jobs" / "summary.csv");
+  EXPECT_EQ(a.size(), 4u);
+  EXPECT_EQ(a, comparableCsv(dir_ / "one_at_a_time" / "summary.csv"));
+
+  // The command line: the same study through `dem sweep --jobs 2`, finished points skipped.
+  const fs::path err = dir_ / "stderr.txt";
+  EXPECT_EQ(shellStatus(dem() + " sweep " + shell(s.file.string()) + " --out " + shell((dir_ / "jobs").string()) +
+                        " --jobs 2 > /dev/null 2> " + shell(err.string())),
+            0);
+  EXPECT_NE(readText(err).find("point 3/3 (002_friction=0.5): skipped (finished)"), std::string::npos) << readText(err);
+}
+
+TEST_F(SweepTest, JobsPrepareASharedSpecimenOnce) {
+  // Points that differ only in the cycling share one preparation.
+  const Sweep s =
+      readSweepFile(writeSweep(kHead + "[grid]\n\"cyclic.strain_amplitude\" = [\"0.2 %\", \"0.25 %\", \"0.3 %\"]\n"));
+  std::string log;
+  const SweepReport r = run(s, dir_ / "jobs", &log, 2);
+  EXPECT_EQ(r.finished, 3u);
+  // The second point waited for the first's specimen instead of preparing its own.
+  EXPECT_NE(
+      log.find(pointLabel(s, s.points[1]) + ": waits for the specimen " + pointLabel(s, s.points[0]) + " prepares"),
+      std::string::npos)
+      << log;
+  std::size_t specimens = 0;
+  for (const auto& entry : fs::directory_iterator(dir_ / "jobs" / "specimens")) specimens += entry.is_directory();
+  EXPECT_EQ(specimens, 1u);
+  for (std::size_t k = 1; k < s.points.size(); ++k)
+    EXPECT_NE(readText(dir_ / "jobs" / s.points[k].folder / "sweep_log.txt")
+                  .find("prepared by a run with the same preparation"),
+              std::string::npos)
+        << s.points[k].folder << " prepared a specimen of its own";
+  run(s, dir_ / "one_at_a_time");
+  EXPECT_EQ(comparableCsv(dir_ / "jobs" / "summary.csv"), comparableCsv(dir_ / "one_at_a_time" / "summary.csv"));
+}
+
+TEST_F(SweepTest, JobsRecordAFailedPointAndGoOn) {
+  const Sweep s = readSweepFile(writeSweep(kHead + R"(
+[list]
+"specimen.porosity_control" = ["deletion", "none"]
+"specimen.porosity" = [0.30, 0.45]
+[set]
+"specimen.generation_porosity" = 0.45
+)"));
+  const fs::path out = dir_ / "out";
+  std::string log;
+  const SweepReport r = run(s, out, &log, 2);
+  EXPECT_EQ(r.failed, 1u);
+  EXPECT_EQ(r.finished, 1u);
+  ASSERT_EQ(r.points[0].status, PointStatus::Failed);
+  // The run's own message, not how its process ended.
+  EXPECT_NE(r.points[0].message.find("looser than the target"), std::string::npos) << r.points[0].message;
+  EXPECT_EQ(r.points[0].message.find("dem: error"), std::string::npos) << r.points[0].message;
+  EXPECT_NE(log.find(pointLabel(s, s.points[0]) + ": failed: " + r.points[0].message), std::string::npos) << log;
+  EXPECT_NE(readText(sweepErrorPath(out / s.points[0].folder)).find(r.points[0].message), std::string::npos);
+  const SweepReport again = collectSweep(s, out);
+  EXPECT_EQ(again.points[0].message, r.points[0].message);
+  EXPECT_EQ(again.points[1].status, PointStatus::Finished);
+}
+
+TEST_F(SweepTest, JobsStopOnRequestAndResume) {
+  // Two cycles and frequent checkpoints, so that the stop lands in the cycling.
+  const Sweep s = readSweepFile(writeSweep(kHead + R"(
+[grid]
+"material.friction" = [0.3, 0.5]
+[set]
+"cyclic.max_cycles" = 2
+"output.checkpoint_steps" = 500
+)"));
+  const fs::path out = dir_ / "out";
+  // Asked to stop (as by Ctrl-C) once both points are in their cycling.
+  std::thread asker([&] {
+    for (;;) {
+      std::error_code ec;
+      bool both = true;
+      for (const SweepPoint& p : s.points)
+        both = both && fs::exists(out / p.folder / "work" / "snapshots" / "snap_00001.h5", ec) &&
+               fs::exists(checkpointPath(out / p.folder), ec);
+      if (both) break;
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+    requestStop();
+  });
+  std::ostringstream text;
+  SweepOptions o;
+  o.out_dir = out;
+  o.threads = 1;
+  o.jobs = 2;
+  o.dem_binary = DEM_BINARY;
+  o.log = &text;
+  bool stopped = false;
+  try {
+    runSweep(s, o);
+  } catch (const RunStopped&) {
+    stopped = true;
+  }
+  asker.join();
+  clearStopRequest();
+  // Both ran to the end if the machine outpaced the asker; then there is nothing to resume.
+  if (!stopped) GTEST_SKIP() << "both points finished before the stop request reached them:\n" << text.str();
+  const std::string log = text.str();
+  EXPECT_NE(log.find("stop requested; the 2 running points write their checkpoints and stop"), std::string::npos)
+      << log;
+  int status = 0;
+  EXPECT_EQ(waitpid(-1, &status, WNOHANG), -1) << "a job outlived the sweep";
+  for (const SweepPoint& p : s.points) {
+    EXPECT_NE(log.find(pointLabel(s, p) + ": stopped; it resumes"), std::string::npos) << log;
+    EXPECT_FALSE(isCompleteResult(resultPath(out / p.folder)));
+    EXPECT_TRUE(fs::exists(checkpointPath(out / p.folder)));
+    EXPECT_NE(readText(out / p.folder / "sweep_log.txt").find("stopped on request"), std::string::npos);
+  }
+
+  std::string resumed;
+  EXPECT_EQ(run(s, out, &resumed, 2).finished, 2u);
+  EXPECT_NE(resumed.find(pointLabel(s, s.points[0]) + ": resuming from its checkpoint"), std::string::npos) << resumed;
+  run(s, dir_ / "uninterrupted");
+  EXPECT_EQ(comparableCsv(out / "summary.csv"), comparableCsv(dir_ / "uninterrupted" / "summary.csv"));
+}
+
+TEST_F(SweepTest, JobsOptionRefusals) {
+  const fs::path file = writeSweep(kHead + "[grid]\n\"material.friction\" = [0.3]\n");
+  const fs::path err = dir_ / "stderr.txt";
+  const std::string sweep = dem() + " sweep " + shell(file.string()) + " --out " + shell((dir_ / "out").string());
+  const std::vector<std::pair<std::string, std::string>> bad = {
+      {" --jobs 0", "--jobs: must be a whole number >= 1, got '0'"},
+      {" --jobs two", "--jobs: must be a whole number >= 1, got 'two'"},
+      {" --jobs 2 --list", "--jobs excludes --list"},
+      {" --jobs 2 --summary-only", "--jobs excludes --summary-only"},
+  };
+  for (const auto& [options, says] : bad) {
+    EXPECT_EQ(shellStatus(sweep + options + " > /dev/null 2> " + shell(err.string())), 2) << options;
+    EXPECT_NE(readText(err).find(says), std::string::npos) << options << ": " << readText(err);
+  }
+  EXPECT_FALSE(fs::exists(dir_ / "out"));
 }
 
 // ---- several case files: cases = [...]
@@ -942,6 +1103,17 @@ TEST_F(SweepTest, TwoCaseSweepRunsAndSummarisesBoth) {
 }
 
 // The study's own sweep (scripts/make-paper-cases): all 16 case files, one point each, in the script's order.
+TEST_F(SweepTest, QuickFrictionSweepReads) {
+  const fs::path file = fs::path(__FILE__).parent_path().parent_path() / "cases" / "quick" / "friction_sweep.toml";
+  if (!fs::exists(file)) GTEST_SKIP() << "no " << file;
+  const Sweep s = readSweepFile(file);
+  EXPECT_EQ(s.name, "friction_sweep");
+  EXPECT_EQ(s.swept_keys, (std::vector<std::string>{"material.friction"}));
+  ASSERT_EQ(s.points.size(), 4u);
+  EXPECT_EQ(s.points[0].case_file.filename(), "cdss_quick.toml");
+  EXPECT_EQ(s.points[3].folder, "003_friction=0.55");
+}
+
 TEST_F(SweepTest, PaperSweepHasEveryCaseOnce) {
   const fs::path file = fs::path(__FILE__).parent_path().parent_path() / "cases" / "paper" / "sweep.toml";
   if (!fs::exists(file)) GTEST_SKIP() << "no " << file;
