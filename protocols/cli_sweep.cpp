@@ -1,8 +1,5 @@
 #include "cli_sweep.h"
 
-#include <omp.h>
-
-#include <algorithm>
 #include <filesystem>
 #include <iostream>
 #include <memory>
@@ -127,9 +124,10 @@ void addSweepCommand(CLI::App& app) {
       o.out_dir = out;
       o.threads = args->threads;
       o.jobs = args->jobs;
-      // Jobs on the cores each would otherwise ask for all of them.
-      if (o.jobs > 1 && o.threads == 0) o.threads = std::max(1, omp_get_num_procs() / o.jobs);
-      if (o.jobs > 1) o.dem_binary = thisBinary();
+      if (o.jobs > 1) {
+        o.dem_binary = thisBinary();
+        o.exec_self = true;
+      }
       o.log = &std::cerr;
       o.interactive = isTerminal(std::cerr);
       installStopHandlers();

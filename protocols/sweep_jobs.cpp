@@ -1,6 +1,8 @@
 #include "sweep_jobs.h"
 
 #include <fcntl.h>
+#include <omp.h>
+#include <sched.h>
 #include <signal.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
@@ -11,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <ctime>
 #include <deque>
 #include <fstream>
 #include <ostream>
@@ -36,7 +39,9 @@ constexpr auto kPollInterval = std::chrono::milliseconds(50);
 struct Job {
   pid_t pid = -1;
   std::size_t point = 0;
+  std::size_t slot = 0;     // which of the jobs' places it runs on (cpu_sets)
   std::string preparation;  // its preparation key (specimen_store.h)
+  off_t log_start = 0;      // where this run's lines begin in its log
   std::chrono::steady_clock::time_point start;
 };
 
@@ -44,21 +49,79 @@ fs::path jobLogPath(const fs::path& folder) { return folder / "sweep_log.txt"; }
 
 std::string errnoText(int error) { return std::strerror(error); }
 
-// Starts `words` (an absolute program path, then its arguments) with standard
-// output and error appended to log_path and standard input from /dev/null.
-// Between fork and exec only async-signal-safe calls.
-pid_t startProcess(const std::vector<std::string>& words, const fs::path& log_path) {
+// A descriptor at 3 or above (so that the child's dup2 onto 0, 1 and 2
+// cannot clobber it), close-on-exec.
+int highDescriptor(int fd) {
+  if (fd < 0 || fd >= 3) return fd;
+  const int high = ::fcntl(fd, F_DUPFD_CLOEXEC, 3);
+  ::close(fd);
+  return high;
+}
+
+std::string joined(const std::vector<std::string>& words) {
+  std::string line;
+  for (const std::string& w : words) line += (line.empty() ? "" : " ") + w;
+  return line;
+}
+
+// The cores of each job slot when OpenMP binds threads (OMP_PROC_BIND,
+// OMP_PLACES): libgomp then pins this process's main thread to its first
+// place, and a job forked from it would inherit that one-core mask, all jobs
+// on one core. Slot k gets places k*threads ... k*threads+threads-1 (modulo
+// the places). Empty when OpenMP does not bind: the kernel spreads the jobs.
+std::vector<cpu_set_t> slotCpuSets(int jobs, int threads) {
+  if (omp_get_proc_bind() == omp_proc_bind_false) return {};
+  const int places = omp_get_num_places();
+  if (places <= 0) return {};
+  std::vector<cpu_set_t> sets(static_cast<std::size_t>(jobs));
+  for (int k = 0; k < jobs; ++k) {
+    CPU_ZERO(&sets[k]);
+    for (int t = 0; t < threads; ++t) {
+      const int place = (k * threads + t) % places;
+      std::vector<int> ids(static_cast<std::size_t>(omp_get_place_num_procs(place)));
+      omp_get_place_proc_ids(place, ids.data());
+      for (const int id : ids) CPU_SET(id, &sets[k]);
+    }
+  }
+  return sets;
+}
+
+// A started process and where its run's lines begin in its log.
+struct Started {
+  pid_t pid;
+  off_t log_start;
+};
+
+// Starts `words` (the program's path, then its arguments) from `program`
+// with standard output and error appended to log_path (after a line naming
+// the attempt), standard input from /dev/null, on `cpus` if given. Between
+// fork and exec only async-signal-safe calls.
+Started startProcess(const fs::path& program, const std::vector<std::string>& words, const fs::path& log_path,
+                     const cpu_set_t* cpus) {
   std::vector<std::string> args = words;
   std::vector<char*> argv;
   for (std::string& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
-  const int log_fd = ::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  const int log_fd = highDescriptor(::open(log_path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644));
   if (log_fd < 0) throw std::runtime_error("cannot write " + log_path.string() + ": " + errnoText(errno));
-  const int null_fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+  const int null_fd = highDescriptor(::open("/dev/null", O_RDONLY | O_CLOEXEC));
   if (null_fd < 0) {
     const int error = errno;
     ::close(log_fd);
     throw std::runtime_error("cannot open /dev/null: " + errnoText(error));
+  }
+  // Each attempt's lines start under a line of their own: the log keeps every attempt.
+  const std::time_t now = std::time(nullptr);
+  char when[32];
+  std::strftime(when, sizeof when, "%Y-%m-%d %H:%M:%S", std::localtime(&now));
+  const std::string head = "---- dem sweep, " + std::string(when) + ": " + joined(words) + "\n";
+  const bool head_written = ::write(log_fd, head.data(), head.size()) == static_cast<ssize_t>(head.size());
+  const off_t log_start = ::lseek(log_fd, 0, SEEK_END);
+  if (!head_written || log_start < 0) {
+    const int error = errno;
+    ::close(log_fd);
+    ::close(null_fd);
+    throw std::runtime_error("cannot write " + log_path.string() + ": " + errnoText(error));
   }
   // The forwarded stop stays blocked in the child until its run has a handler
   // for it (installStopHandlers unblocks it); its default action would end it.
@@ -72,10 +135,12 @@ pid_t startProcess(const std::vector<std::string>& words, const fs::path& log_pa
     // A sweep that dies (kill -9) asks its jobs to stop rather than leave them running unseen.
     ::prctl(PR_SET_PDEATHSIG, kForwardedStopSignal);
     if (::getppid() != parent) ::kill(::getpid(), kForwardedStopSignal);
+    if (cpus) ::sched_setaffinity(0, sizeof(cpu_set_t), cpus);
     ::dup2(null_fd, 0);
     ::dup2(log_fd, 1);
     ::dup2(log_fd, 2);
-    ::execv(argv[0], argv.data());
+    ::close_range(3, ~0U, 0);  // nothing of the sweep's (or its launcher's) reaches the run
+    ::execv(program.c_str(), argv.data());
     constexpr char kMessage[] = "dem sweep: cannot start the point's `dem run` (execv failed)\n";
     [[maybe_unused]] const ssize_t written = ::write(2, kMessage, sizeof kMessage - 1);
     ::_exit(127);
@@ -84,8 +149,8 @@ pid_t startProcess(const std::vector<std::string>& words, const fs::path& log_pa
   pthread_sigmask(SIG_SETMASK, &before, nullptr);
   ::close(log_fd);
   ::close(null_fd);
-  if (pid < 0) throw std::runtime_error("cannot start a job for the sweep (fork): " + errnoText(fork_error));
-  return pid;
+  if (pid < 0) throw std::runtime_error("cannot start the point's `dem run` (fork): " + errnoText(fork_error));
+  return {pid, log_start};
 }
 
 // Whether a job ended as a stop request ends a run: checkpoint written, or
@@ -98,9 +163,10 @@ bool stoppedOnRequest(int status) {
 }
 
 // Why a job failed: its run's own message (the last "dem: error: " line of
-// its log), else how the process ended.
-std::string failureMessage(const fs::path& log_path, int status) {
+// this attempt's part of the log), else how the process ended.
+std::string failureMessage(const fs::path& log_path, off_t log_start, int status) {
   std::ifstream in(log_path, std::ios::binary);
+  in.seekg(log_start);
   std::string line, message;
   constexpr std::string_view kPrefix = "dem: error: ";
   while (std::getline(in, line))
@@ -116,6 +182,24 @@ std::string failureMessage(const fs::path& log_path, int status) {
   return s.str();
 }
 
+// SIGCHLD at its default while the jobs run: ignored, the kernel would reap
+// them itself and waitpid could not tell how they ended.
+class DefaultChildSignal {
+ public:
+  DefaultChildSignal() {
+    struct sigaction plain {};
+    plain.sa_handler = SIG_DFL;
+    sigemptyset(&plain.sa_mask);
+    ::sigaction(SIGCHLD, &plain, &before_);
+  }
+  ~DefaultChildSignal() { ::sigaction(SIGCHLD, &before_, nullptr); }
+  DefaultChildSignal(const DefaultChildSignal&) = delete;
+  DefaultChildSignal& operator=(const DefaultChildSignal&) = delete;
+
+ private:
+  struct sigaction before_ {};
+};
+
 class JobRunner {
  public:
   JobRunner(const Sweep& sweep, const SweepOptions& o, std::ostream& log, std::vector<PointRecord>& records)
@@ -127,6 +211,23 @@ class JobRunner {
         store_(sweepSpecimenStore(out_)) {}
 
   void run(const std::vector<std::size_t>& points) {
+    const DefaultChildSignal child_signal;
+    const int cores = omp_get_num_procs();
+    const int at_once = static_cast<int>(std::min<std::size_t>(static_cast<std::size_t>(o_.jobs), points.size()));
+    // Unless told, the jobs share the cores out (all of them when fewer points are left than jobs).
+    threads_ = o_.threads > 0 ? o_.threads : std::max(1, cores / std::max(1, at_once));
+    slot_cpus_ = slotCpuSets(o_.jobs, threads_);
+    slot_busy_.assign(static_cast<std::size_t>(o_.jobs), false);
+    running_.reserve(static_cast<std::size_t>(o_.jobs));
+    to_run_ = points.size();
+    log_ << "sweep " << sweep_.name << ": " << points.size() << (points.size() == 1 ? " point" : " points")
+         << " to run, " << o_.jobs << " at a time on " << threads_ << " thread" << (threads_ > 1 ? "s" : "")
+         << " each\n";
+    if (at_once * threads_ > cores)
+      log_ << "sweep " << sweep_.name << ": note: " << at_once << " jobs of " << threads_ << " thread"
+           << (threads_ > 1 ? "s" : "") << " on " << cores << " cores share them (fewer jobs or --threads would not)\n";
+    log_.flush();
+
     std::deque<std::size_t> waiting(points.begin(), points.end());
     bool stopping = false;
     while (!waiting.empty() || !running_.empty()) {
@@ -141,8 +242,9 @@ class JobRunner {
       while (!stopping && running_.size() < static_cast<std::size_t>(o_.jobs)) {
         const auto next = std::find_if(waiting.begin(), waiting.end(), [&](std::size_t i) { return mayStart(i); });
         if (next == waiting.end()) break;
-        start(*next);
+        const std::size_t i = *next;
         waiting.erase(next);
+        start(i);
       }
       if (!reapEnded()) std::this_thread::sleep_for(kPollInterval);
     }
@@ -155,9 +257,12 @@ class JobRunner {
   }
 
   ~JobRunner() {
-    // Only on an exception of our own (a job that could not start, a full
-    // disk): the jobs still running are asked to stop and waited for, so
-    // that none outlives the sweep unseen.
+    // Only on an unexpected exception (out of memory): the jobs still running
+    // are asked to stop and waited for, so that none outlives the sweep unseen.
+    if (running_.empty()) return;
+    log_ << "sweep " << sweep_.name << ": waiting for the " << running_.size()
+         << " running points to write their checkpoints and stop\n";
+    log_.flush();
     for (const Job& j : running_) ::kill(j.pid, kForwardedStopSignal);
     for (const Job& j : running_) {
       int status = 0;
@@ -165,6 +270,9 @@ class JobRunner {
       }
     }
   }
+
+  JobRunner(const JobRunner&) = delete;
+  JobRunner& operator=(const JobRunner&) = delete;
 
  private:
   const SweepPoint& point(std::size_t i) const { return sweep_.points.at(i); }
@@ -188,44 +296,62 @@ class JobRunner {
     return false;
   }
 
+  // A point that cannot start (its folder cannot be made, no process to be
+  // had) fails alone, as a point of a sweep run one at a time does.
   void start(std::size_t i) {
     const fs::path dir = folder(i);
-    std::error_code ec;
-    const bool resuming = fs::exists(checkpointPath(dir), ec);
-    fs::create_directories(dir);
-    fs::remove(sweepErrorPath(dir), ec);
-    Job j;
-    j.point = i;
-    j.preparation = preparationKey(point(i).resolved);
-    j.start = std::chrono::steady_clock::now();
-    j.pid = startProcess(pointRunCommand(o_.dem_binary, out_, point(i), o_.threads), jobLogPath(dir));
-    running_.push_back(j);
-    log_ << pointLabel(sweep_, point(i)) << (resuming ? ": resuming from its checkpoint" : ": running")
-         << " (its progress in " << jobLogPath(dir).string() << ")\n";
-    log_.flush();
+    try {
+      std::error_code ec;
+      const bool resuming = fs::exists(checkpointPath(dir), ec);
+      fs::create_directories(dir);
+      fs::remove(sweepErrorPath(dir), ec);
+      Job j;
+      j.point = i;
+      j.slot = static_cast<std::size_t>(std::find(slot_busy_.begin(), slot_busy_.end(), false) - slot_busy_.begin());
+      j.preparation = preparationKey(point(i).resolved);
+      j.start = std::chrono::steady_clock::now();
+      const std::vector<std::string> words = pointRunCommand(o_.dem_binary, out_, point(i), threads_);
+      const fs::path program = o_.exec_self ? fs::path("/proc/self/exe") : o_.dem_binary;
+      const Started started =
+          startProcess(program, words, jobLogPath(dir), slot_cpus_.empty() ? nullptr : &slot_cpus_.at(j.slot));
+      j.pid = started.pid;
+      j.log_start = started.log_start;
+      running_.push_back(j);
+      slot_busy_.at(j.slot) = true;
+      log_ << pointLabel(sweep_, point(i)) << (resuming ? ": resuming from its checkpoint" : ": running")
+           << " (its progress in " << jobLogPath(dir).string() << ")\n";
+      log_.flush();
+    } catch (const std::exception& e) {
+      PointRecord r;
+      r.status = PointStatus::Failed;
+      r.message = std::string("could not start: ") + e.what();
+      record(i, std::move(r));
+    }
   }
 
   // Records every job that has ended; whether any had.
   bool reapEnded() {
     bool any = false;
-    for (auto it = running_.begin(); it != running_.end();) {
+    for (std::size_t k = 0; k < running_.size();) {
       int status = 0;
-      const pid_t r = ::waitpid(it->pid, &status, WNOHANG);
+      const pid_t r = ::waitpid(running_[k].pid, &status, WNOHANG);
       if (r == 0 || (r < 0 && errno == EINTR)) {
-        ++it;
+        ++k;
         continue;
       }
+      const int error = errno;
+      const Job j = running_[k];
+      running_.erase(running_.begin() + static_cast<std::ptrdiff_t>(k));
+      slot_busy_.at(j.slot) = false;
+      any = true;
       if (r < 0) {
-        const int error = errno;
         PointRecord lost;
         lost.status = PointStatus::Failed;
-        lost.message = "its `dem run` (process " + std::to_string(it->pid) + ") was lost: " + errnoText(error);
-        record(*it, std::move(lost));
+        lost.message = "its `dem run` (process " + std::to_string(j.pid) + ") was lost: " + errnoText(error);
+        record(j.point, std::move(lost));
       } else {
-        finish(*it, status);
+        finish(j, status);
       }
-      it = running_.erase(it);
-      any = true;
     }
     return any;
   }
@@ -236,27 +362,34 @@ class JobRunner {
     if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {
       records_[j.point] = inspectPoint(point(j.point), dir);
       const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - j.start).count();
-      log_ << name << ": finished in " << std::lround(s) << " s\n";
+      log_ << name << ": finished in " << std::lround(s) << " s" << progress() << '\n';
     } else if (stoppedOnRequest(status)) {
       records_[j.point] = inspectPoint(point(j.point), dir);
       log_ << name << ": stopped; it resumes from its checkpoint when the sweep runs again\n";
     } else {
       PointRecord r;
       r.status = PointStatus::Failed;
-      r.message = failureMessage(jobLogPath(dir), status);
-      record(j, std::move(r));
+      r.message = failureMessage(jobLogPath(dir), j.log_start, status);
+      record(j.point, std::move(r));
       return;
     }
     log_.flush();
   }
 
   // A failed point: its message kept in the folder, as in a sweep run one point at a time.
-  void record(const Job& j, PointRecord failed) {
-    const fs::path dir = folder(j.point);
-    std::ofstream(sweepErrorPath(dir), std::ios::trunc) << failed.message << '\n';
-    log_ << pointLabel(sweep_, point(j.point)) << ": failed: " << failed.message << '\n';
+  void record(std::size_t i, PointRecord failed) {
+    std::error_code ec;
+    if (fs::is_directory(folder(i), ec))
+      std::ofstream(sweepErrorPath(folder(i)), std::ios::trunc) << failed.message << '\n';
+    log_ << pointLabel(sweep_, point(i)) << ": failed: " << failed.message << progress() << '\n';
     log_.flush();
-    records_[j.point] = std::move(failed);
+    records_[i] = std::move(failed);
+  }
+
+  // " (3 of 8 done)": how far the points this sweep runs have come.
+  std::string progress() {
+    ++ended_;
+    return " (" + std::to_string(ended_) + " of " + std::to_string(to_run_) + " done)";
   }
 
   const Sweep& sweep_;
@@ -264,8 +397,12 @@ class JobRunner {
   std::ostream& log_;
   std::vector<PointRecord>& records_;
   const fs::path out_, store_;
+  int threads_ = 1;
+  std::vector<cpu_set_t> slot_cpus_;
+  std::vector<bool> slot_busy_;
   std::vector<Job> running_;
   std::set<std::size_t> told_waiting_;
+  std::size_t to_run_ = 0, ended_ = 0;
 };
 
 }  // namespace

@@ -1,6 +1,7 @@
 // `dem sweep --jobs N`: up to N points of a sweep at once, each run by a
 // `dem run` process of its own (the command --list prints for it), its
-// progress in <point folder>/sweep_log.txt. Processes rather than threads: the
+// progress in <point folder>/sweep_log.txt (every attempt, each under a line
+// of its own). Processes rather than threads: the
 // HDF5 library the solver links is not thread-safe, and a point that crashes
 // takes no other with it.
 //
@@ -23,9 +24,10 @@
 namespace dem {
 
 // Runs sweep.points[i] for every i in `points` (in that order as jobs free
-// up), options.jobs at a time with options.threads each (0: --threads left
-// out), through options.dem_binary; records[i] gets what each point's folder
-// holds at its end. Lines for the points' starts and ends go to `log`.
+// up), options.jobs at a time on options.threads threads each (0: the cores
+// shared out among the jobs), through options.dem_binary; records[i] gets
+// what each point's folder holds at its end. Lines for the points' starts
+// and ends go to `log`. A point that cannot start fails alone.
 void runPointsAsJobs(const Sweep& sweep, const std::vector<std::size_t>& points, const SweepOptions& options,
                      std::ostream& log, std::vector<PointRecord>& records);
 

@@ -384,11 +384,7 @@ SweepReport runSweep(const Sweep& sweep, const SweepOptions& o) {
   fs::create_directories(o.out_dir);
   log << "sweep " << sweep.name << ": " << sweep.points.size() << " points";
   if (sweep.multi_case) log << " of " << sweep.case_files.size() << " case files";
-  log << " into " << o.out_dir.string();
-  if (o.jobs > 1)
-    log << ", " << o.jobs << " at a time"
-        << (o.threads > 0 ? " on " + std::to_string(o.threads) + " thread" + (o.threads > 1 ? "s" : "") + " each" : "");
-  log << '\n';
+  log << " into " << o.out_dir.string() << '\n';
   std::vector<PointRecord> records;
   std::vector<std::size_t> for_jobs;  // the points left to run, with jobs > 1
   for (const SweepPoint& p : sweep.points) {

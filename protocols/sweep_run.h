@@ -46,11 +46,17 @@ namespace dem {
 
 struct SweepOptions {
   std::filesystem::path out_dir;
-  int threads = 0;                   // 0: OpenMP's default
-  int jobs = 1;                      // points run at once; more than 1: each a `dem run` process
+  int threads = 0;  // 0: OpenMP's default
+  // Points run at once; more than 1: each a `dem run` process (threads 0
+  // then shares the cores out among them).
+  int jobs = 1;
   std::filesystem::path dem_binary;  // the `dem` the jobs run (needed for jobs > 1)
-  std::ostream* log = nullptr;       // point lines and the runs' progress (nullptr: standard error)
-  bool interactive = false;          // the runs rewrite one progress line (a terminal)
+  // The jobs exec /proc/self/exe, this process's own image, even if the file
+  // at dem_binary is rebuilt during an overnight sweep (dem sweep; a test's
+  // process is not dem, so it runs dem_binary).
+  bool exec_self = false;
+  std::ostream* log = nullptr;  // point lines and the runs' progress (nullptr: standard error)
+  bool interactive = false;     // the runs rewrite one progress line (a terminal)
 };
 
 enum class PointStatus { Finished, Failed, Missing };

@@ -10,6 +10,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -113,7 +114,7 @@ class SweepTest : public ::testing::Test {
     o.out_dir = out;
     o.threads = 1;
     o.jobs = jobs;
-    o.dem_binary = DEM_BINARY;
+    o.dem_binary = jobs_binary_;
     o.log = &text;
     SweepReport r = runSweep(s, o);
     if (log) *log = text.str();
@@ -132,6 +133,7 @@ class SweepTest : public ::testing::Test {
   }
 
   fs::path dir_;
+  fs::path jobs_binary_ = DEM_BINARY;  // what the jobs of run(..., jobs > 1) run
 };
 
 const std::string kHead = "[sweep]\nname = \"study\"\ncase = \"../cases/tiny.toml\"\n";
@@ -754,6 +756,9 @@ TEST_F(SweepTest, JobsGiveTheSameSummaryAsOnePointAtATime) {
   std::string log;
   const SweepReport r = run(s, dir_ / "jobs", &log, 2);
   EXPECT_EQ(r.finished, 3u);
+  sigset_t blocked;
+  pthread_sigmask(SIG_BLOCK, nullptr, &blocked);
+  EXPECT_FALSE(sigismember(&blocked, kForwardedStopSignal)) << "the sweep left the forwarded stop blocked";
   EXPECT_NE(log.find("3 points into"), std::string::npos) << log;
   EXPECT_NE(log.find("2 at a time on 1 thread each"), std::string::npos) << log;
   for (const SweepPoint& p : s.points) {
@@ -770,12 +775,19 @@ TEST_F(SweepTest, JobsGiveTheSameSummaryAsOnePointAtATime) {
   EXPECT_EQ(a.size(), 4u);
   EXPECT_EQ(a, comparableCsv(dir_ / "one_at_a_time" / "summary.csv"));
 
-  // The command line: the same study through `dem sweep --jobs 2`, finished points skipped.
+  EXPECT_NE(log.find("(3 of 3 done)"), std::string::npos) << log;
+
+  // The command line (its jobs exec dem's own image): finished points skipped, a removed one run again.
+  fs::remove_all(dir_ / "jobs" / s.points[2].folder);
   const fs::path err = dir_ / "stderr.txt";
   EXPECT_EQ(shellStatus(dem() + " sweep " + shell(s.file.string()) + " --out " + shell((dir_ / "jobs").string()) +
                         " --jobs 2 > /dev/null 2> " + shell(err.string())),
             0);
-  EXPECT_NE(readText(err).find("point 3/3 (002_friction=0.5): skipped (finished)"), std::string::npos) << readText(err);
+  const std::string cli = readText(err);
+  EXPECT_NE(cli.find("point 2/3 (001_friction=0.4): skipped (finished)"), std::string::npos) << cli;
+  EXPECT_NE(cli.find("1 point to run, 2 at a time on 2 threads each"), std::string::npos) << cli;
+  EXPECT_NE(cli.find("point 3/3 (002_friction=0.5): finished in"), std::string::npos) << cli;
+  EXPECT_EQ(comparableCsv(dir_ / "jobs" / "summary.csv"), a);
 }
 
 TEST_F(SweepTest, JobsPrepareASharedSpecimenOnce) {
@@ -836,18 +848,22 @@ TEST_F(SweepTest, JobsStopOnRequestAndResume) {
 "output.checkpoint_steps" = 500
 )"));
   const fs::path out = dir_ / "out";
-  // Asked to stop (as by Ctrl-C) once both points are in their cycling.
+  // Asked to stop (as by Ctrl-C) once both points are in their cycling, or
+  // not at all if the sweep returns first (a point finished before the other began cycling).
+  std::atomic<bool> returned{false};
   std::thread asker([&] {
-    for (;;) {
+    while (!returned) {
       std::error_code ec;
       bool both = true;
       for (const SweepPoint& p : s.points)
         both = both && fs::exists(out / p.folder / "work" / "snapshots" / "snap_00001.h5", ec) &&
                fs::exists(checkpointPath(out / p.folder), ec);
-      if (both) break;
+      if (both) {
+        requestStop();
+        return;
+      }
       std::this_thread::sleep_for(std::chrono::milliseconds(1));
     }
-    requestStop();
   });
   std::ostringstream text;
   SweepOptions o;
@@ -861,11 +877,13 @@ TEST_F(SweepTest, JobsStopOnRequestAndResume) {
     runSweep(s, o);
   } catch (const RunStopped&) {
     stopped = true;
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << e.what();
   }
+  returned = true;
   asker.join();
   clearStopRequest();
-  // Both ran to the end if the machine outpaced the asker; then there is nothing to resume.
-  if (!stopped) GTEST_SKIP() << "both points finished before the stop request reached them:\n" << text.str();
+  if (!stopped) GTEST_SKIP() << "a point finished before the other was cycling; nothing to stop:\n" << text.str();
   const std::string log = text.str();
   EXPECT_NE(log.find("stop requested; the 2 running points write their checkpoints and stop"), std::string::npos)
       << log;
@@ -883,6 +901,50 @@ TEST_F(SweepTest, JobsStopOnRequestAndResume) {
   EXPECT_NE(resumed.find(pointLabel(s, s.points[0]) + ": resuming from its checkpoint"), std::string::npos) << resumed;
   run(s, dir_ / "uninterrupted");
   EXPECT_EQ(comparableCsv(out / "summary.csv"), comparableCsv(dir_ / "uninterrupted" / "summary.csv"));
+}
+
+TEST_F(SweepTest, JobsStartAWaitingPointWhenThePreparerFails) {
+  // Both points share a preparation that fails (deletion can only loosen).
+  const Sweep s = readSweepFile(writeSweep(kHead + R"(
+[grid]
+"cyclic.strain_amplitude" = ["0.2 %", "0.3 %"]
+[set]
+"specimen.porosity_control" = "deletion"
+"specimen.porosity" = 0.30
+"specimen.generation_porosity" = 0.45
+)"));
+  std::string log;
+  const SweepReport r = run(s, dir_ / "out", &log, 2);
+  EXPECT_EQ(r.failed, 2u);
+  EXPECT_NE(log.find(pointLabel(s, s.points[1]) + ": waits for the specimen"), std::string::npos) << log;
+  for (const PointRecord& p : r.points)
+    EXPECT_NE(p.message.find("looser than the target"), std::string::npos) << p.message;
+}
+
+TEST_F(SweepTest, JobsTellHowARunWithoutAMessageEnded) {
+  // A stand-in for dem: the first point's run exits 3, the second's dies of a signal, neither saying why.
+  jobs_binary_ = dir_ / "fake_dem";
+  std::ofstream(jobs_binary_) << "#!/bin/sh\necho \"some progress\"\n"
+                                 "case \"$*\" in *friction=0.5*) kill -SEGV $$ ;; esac\nexit 3\n";
+  fs::permissions(jobs_binary_, fs::perms::owner_all);
+  const Sweep s = readSweepFile(writeSweep(kHead + "[grid]\n\"material.friction\" = [0.3, 0.5]\n"));
+  const fs::path out = dir_ / "out";
+  // An earlier attempt's message in the log must not pass for this one's.
+  fs::create_directories(out / s.points[0].folder);
+  std::ofstream(out / s.points[0].folder / "sweep_log.txt") << "dem: error: an earlier attempt's failure\n";
+  std::string log;
+  const SweepReport r = run(s, out, &log, 2);
+  ASSERT_EQ(r.failed, 2u) << log;
+  const fs::path log0 = out / s.points[0].folder / "sweep_log.txt";
+  EXPECT_EQ(r.points[0].message, "its `dem run` ended with exit status 3; see " + log0.string());
+  EXPECT_NE(r.points[1].message.find("was ended by signal " + std::to_string(SIGSEGV)), std::string::npos)
+      << r.points[1].message;
+  // The log keeps both attempts, each under a line naming its command.
+  const std::string text = readText(log0);
+  EXPECT_NE(text.find("an earlier attempt's failure\n---- dem sweep, "), std::string::npos) << text;
+  EXPECT_NE(text.find(jobs_binary_.string() + " run "), std::string::npos) << text;
+  EXPECT_NE(text.find("some progress"), std::string::npos) << text;
+  EXPECT_NE(log.find("(2 of 2 done)"), std::string::npos) << log;
 }
 
 TEST_F(SweepTest, JobsOptionRefusals) {
