@@ -16,10 +16,15 @@ void sweepBenchmark(benchmark::State& state, std::int64_t target, std::int64_t t
   useThreads(threads);
   System system = warmedUpSystem(sweepPacking(target), 0);
   system.setStepSchedule(schedule);
+  const std::uint64_t alone_before = system.stepsOnOneThread();
   const double loop_s = timedLoop(state, [&] { system.step(); });
   setParticleCounters(state, system.particles().size(), loop_s);
   setListCounters(state, system);
+  // How the team's steps ran; a small system's steps alone (System's team
+  // choice) run fused whatever this says, and "alone" is their share.
   state.counters["fused"] = system.fusedPasses() ? 1.0 : 0.0;
+  state.counters["alone"] =
+      static_cast<double>(system.stepsOnOneThread() - alone_before) / static_cast<double>(state.iterations());
 }
 
 }  // namespace
