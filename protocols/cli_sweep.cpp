@@ -47,8 +47,9 @@ when running them in parallel yourself).
 
 --jobs N runs N points at once, each a `dem run` process with its progress in its folder's
 sweep_log.txt, on --threads threads each (default: the cores shared out, 1 each for --jobs 2 on 2
-cores). Points that share a specimen wait until the first of them has stored it. Ctrl-C or SIGTERM
-makes every running point write its checkpoint and stop; run the same command again to continue.
+cores); every 5 minutes the sweep repeats each running point's latest progress line. Points that
+share a specimen wait until the first of them has stored it. Ctrl-C or SIGTERM makes every running
+point write its checkpoint and stop; run the same command again to continue.
 
 Running the points elsewhere: --list prints one complete `dem run <the point's case file> ... --resume`
 command per point, one per line, so

@@ -16,6 +16,7 @@
 #include <ctime>
 #include <deque>
 #include <fstream>
+#include <map>
 #include <ostream>
 #include <set>
 #include <sstream>
@@ -153,6 +154,24 @@ Started startProcess(const fs::path& program, const std::vector<std::string>& wo
   return {pid, log_start};
 }
 
+// The last line of a log that says something (progress, a note), or "" ;
+// only its tail is read.
+std::string lastLine(const fs::path& log_path) {
+  std::ifstream in(log_path, std::ios::binary | std::ios::ate);
+  if (!in) return {};
+  const std::streamoff size = in.tellg();
+  constexpr std::streamoff kTail = 4096;
+  in.seekg(std::max<std::streamoff>(0, size - kTail));
+  std::string line, last;
+  while (std::getline(in, line)) {
+    while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+    // An interactive progress line rewrites itself with carriage returns: its newest state.
+    if (const std::size_t cr = line.rfind('\r'); cr != std::string::npos) line.erase(0, cr + 1);
+    if (!line.empty() && line.rfind("----", 0) != 0) last = line;
+  }
+  return last;
+}
+
 // Whether a job ended as a stop request ends a run: checkpoint written, or
 // stopped before its run had a handler for the signal.
 bool stoppedOnRequest(int status) {
@@ -247,6 +266,7 @@ class JobRunner {
         start(i);
       }
       if (!reapEnded()) std::this_thread::sleep_for(kPollInterval);
+      tellStatus();
     }
     log_.flush();
     if (stopping) {
@@ -329,6 +349,22 @@ class JobRunner {
     }
   }
 
+  // Every status interval, each running point's latest progress line (when
+  // it changed): where an overnight study stands, from the sweep's own log.
+  void tellStatus() {
+    const auto now = std::chrono::steady_clock::now();
+    if (std::chrono::duration<double>(now - last_status_).count() < o_.status_interval_s) return;
+    last_status_ = now;
+    for (const Job& j : running_) {
+      const std::string line = lastLine(jobLogPath(folder(j.point)));
+      std::string& told = last_told_[j.point];
+      if (line.empty() || line == told) continue;
+      told = line;
+      log_ << pointLabel(sweep_, point(j.point)) << ": " << line << '\n';
+    }
+    log_.flush();
+  }
+
   // Records every job that has ended; whether any had.
   bool reapEnded() {
     bool any = false;
@@ -402,6 +438,8 @@ class JobRunner {
   std::vector<bool> slot_busy_;
   std::vector<Job> running_;
   std::set<std::size_t> told_waiting_;
+  std::chrono::steady_clock::time_point last_status_ = std::chrono::steady_clock::now();
+  std::map<std::size_t, std::string> last_told_;  // the progress line each point's status last gave
   std::size_t to_run_ = 0, ended_ = 0;
 };
 

@@ -12,6 +12,9 @@
 // kForwardedStopSignal; each writes its checkpoint and ends, and the sweep
 // then throws RunStopped (running it again resumes them). A point whose sweep
 // process dies is asked to stop the same way.
+//
+// The sweep's own log names each point's start and end and, every
+// status_interval_s, each running point's latest progress line.
 #pragma once
 
 #include <cstddef>

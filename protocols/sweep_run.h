@@ -55,6 +55,8 @@ struct SweepOptions {
   // at dem_binary is rebuilt during an overnight sweep (dem sweep; a test's
   // process is not dem, so it runs dem_binary).
   bool exec_self = false;
+  // How often the jobs' sweep repeats each running point's latest progress line, s.
+  double status_interval_s = 300.0;
   std::ostream* log = nullptr;  // point lines and the runs' progress (nullptr: standard error)
   bool interactive = false;     // the runs rewrite one progress line (a terminal)
 };

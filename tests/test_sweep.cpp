@@ -17,6 +17,7 @@
 #include <fstream>
 #include <map>
 #include <optional>
+#include <set>
 #include <sstream>
 #include <thread>
 
@@ -115,6 +116,7 @@ class SweepTest : public ::testing::Test {
     o.threads = 1;
     o.jobs = jobs;
     o.dem_binary = jobs_binary_;
+    o.status_interval_s = status_interval_s_;
     o.log = &text;
     SweepReport r = runSweep(s, o);
     if (log) *log = text.str();
@@ -134,6 +136,7 @@ class SweepTest : public ::testing::Test {
 
   fs::path dir_;
   fs::path jobs_binary_ = DEM_BINARY;  // what the jobs of run(..., jobs > 1) run
+  double status_interval_s_ = 300.0;   // how often they repeat each point's progress
 };
 
 const std::string kHead = "[sweep]\nname = \"study\"\ncase = \"../cases/tiny.toml\"\n";
@@ -945,6 +948,27 @@ TEST_F(SweepTest, JobsTellHowARunWithoutAMessageEnded) {
   EXPECT_NE(text.find(jobs_binary_.string() + " run "), std::string::npos) << text;
   EXPECT_NE(text.find("some progress"), std::string::npos) << text;
   EXPECT_NE(log.find("(2 of 2 done)"), std::string::npos) << log;
+}
+
+TEST_F(SweepTest, JobsRepeatEachRunningPointsProgress) {
+  status_interval_s_ = 0.05;
+  const Sweep s = readSweepFile(writeSweep(kHead + "[grid]\n\"material.friction\" = [0.3]\n"));
+  std::string log;
+  ASSERT_EQ(run(s, dir_ / "out", &log, 2).finished, 1u);
+  // The point's own lines, repeated in the sweep's log under the point's name, each once.
+  const std::string name = pointLabel(s, s.points[0]) + ": ";
+  std::size_t repeated = 0;
+  std::istringstream lines(log);
+  std::set<std::string> seen;
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind(name, 0) != 0) continue;
+    const std::string said = line.substr(name.size());
+    if (said.rfind("running", 0) == 0 || said.rfind("finished", 0) == 0) continue;
+    EXPECT_TRUE(seen.insert(said).second) << "repeated twice: " << line;
+    EXPECT_NE(readText(dir_ / "out" / s.points[0].folder / "sweep_log.txt").find(said), std::string::npos) << said;
+    ++repeated;
+  }
+  EXPECT_GT(repeated, 0u) << log;
 }
 
 TEST_F(SweepTest, JobsOptionRefusals) {
