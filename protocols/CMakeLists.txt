@@ -14,6 +14,7 @@ add_library(dem_protocols
   case_file.cpp
   case_keys.cpp
   case_run.cpp
+  folder_lock.cpp
   specimen_store.cpp
   case_setup.cpp
   loading_rate.cpp

@@ -17,6 +17,7 @@
 
 #include "build_info.h"
 #include "case_setup.h"
+#include "folder_lock.h"
 #include "health.h"
 #include "measurements.h"
 #include "progress.h"
@@ -702,6 +703,7 @@ fs::path checkpointPath(const fs::path& out_dir) { return out_dir / "work" / "ch
 RunOutcome runCase(const Case& c, const RunOptions& o) {
   if (o.out_dir.empty()) throw RunError("no output folder given (--out DIR)");
   prepareFolder(o);
+  const FolderLock lock(o.out_dir);
   const fs::path result = resultPath(o.out_dir);
   const bool has_result = fs::exists(result), has_checkpoint = fs::exists(checkpointPath(o.out_dir));
   if (o.force) {

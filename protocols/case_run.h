@@ -5,7 +5,8 @@
 // The output folder holds, while the run goes, work/checkpoint.bin (the whole
 // state: case, runner, engine, driver) and work/snapshots/; at the end
 // result.h5 and result.xmf appear (written under temporary names and renamed)
-// and work/ is removed. A failed run leaves no result.h5.
+// and work/ is removed. A failed run leaves no result.h5. A folder holds one
+// run at a time (.lock, folder_lock.h): a second one refuses.
 #pragma once
 
 #include <filesystem>

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iomanip>
 #include <sstream>
 #include <thread>
@@ -153,8 +154,9 @@ void expectSameResults(const fs::path& a_path, const fs::path& b_path) {
 // Starts `dem run` on two threads in the background, sends it `signal` once
 // its log shows two checkpoints inside the cyclic phase (however slow the
 // machine or the sanitizers make it), and waits for it. False if the run
-// ended before that.
-bool signalOnceInShear(const fs::path& case_file, const fs::path& out, const fs::path& log, int signal, int* status) {
+// ended before that. `meanwhile`, if given, runs just before the signal, while the run still goes.
+bool signalOnceInShear(const fs::path& case_file, const fs::path& out, const fs::path& log, int signal, int* status,
+                       const std::function<void()>& meanwhile = {}) {
   const pid_t child = fork();
   if (child < 0) return false;
   if (child == 0) {
@@ -168,6 +170,7 @@ bool signalOnceInShear(const fs::path& case_file, const fs::path& out, const fs:
   for (;;) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (countOf(slurp(log), "checkpoint: shear") >= 2) {
+      if (meanwhile) meanwhile();
       kill(child, signal);
       waitpid(child, status, 0);
       return true;
@@ -243,6 +246,27 @@ TEST(RunCase, ResumeAfterSigkillGivesTheSameBits) {
   expectSameResults(dir / "whole" / "result.h5", dir / "killed" / "result.h5");
 }
 
+// A second run into a folder another run is writing refuses at once, and
+// leaves the first run's files alone; the lock goes with the first run even
+// when it is killed with SIGKILL.
+TEST(RunCase, ASecondRunIntoABusyFolderIsRefused) {
+  const fs::path dir = scratch("busy");
+  const fs::path case_file = writeCase(dir);
+  const fs::path out = dir / "out";
+  int second = -1, status = 0;
+  const bool killed = signalOnceInShear(case_file, out, dir / "first.txt", SIGKILL, &status, [&] {
+    second = runDem({"run", case_file.string(), "--out", out.string(), "--resume"}, dir / "second.txt");
+  });
+  ASSERT_TRUE(killed) << "the run ended before a checkpoint inside the cyclic phase:\n" << slurp(dir / "first.txt");
+  EXPECT_EQ(second, 1);
+  EXPECT_NE(slurp(dir / "second.txt").find(out.string() + " is in use by another run"), std::string::npos)
+      << slurp(dir / "second.txt");
+  ASSERT_TRUE(fs::exists(out / "work" / "checkpoint.bin"));
+  ASSERT_EQ(runDem({"run", case_file.string(), "--out", out.string(), "--resume"}, dir / "resumed.txt"), 0)
+      << slurp(dir / "resumed.txt");
+  EXPECT_NE(slurp(dir / "resumed.txt").find("resume: shear"), std::string::npos) << slurp(dir / "resumed.txt");
+}
+
 // SIGTERM (or Ctrl-C) asks for a checkpoint and a clean exit: nothing since
 // the last checkpoint is lost, and the resumed run is the uninterrupted one.
 TEST(RunCase, SigtermWritesACheckpointAndResumeGivesTheSameBits) {
@@ -254,7 +278,8 @@ TEST(RunCase, SigtermWritesACheckpointAndResumeGivesTheSameBits) {
   const fs::path log = dir / "stopped.txt";
   int status = 0;
   ASSERT_TRUE(signalOnceInShear(case_file, dir / "stopped", log, SIGTERM, &status))
-      << "the run ended before a checkpoint inside the cyclic phase:\n" << slurp(log);
+      << "the run ended before a checkpoint inside the cyclic phase:\n"
+      << slurp(log);
   ASSERT_TRUE(WIFEXITED(status)) << "the run must exit, not die of the signal";
   EXPECT_EQ(WEXITSTATUS(status), 130);
   const std::string text = slurp(log);
@@ -278,9 +303,9 @@ TEST(RunCase, ASharedSpecimenGivesTheBitsOfOneItPreparedItself) {
   const fs::path store = dir / "specimens";
   const std::string other_amplitude = "cyclic.strain_amplitude=0.1 %";
   const std::string half_step = "numerics.shear_time_step=1e-5 s";  // the preparation's is 2e-5 s
-  ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "a").string(), "--specimens", store.string()},
-                   dir / "a.txt"),
-            0)
+  ASSERT_EQ(
+      runDem({"run", case_file.string(), "--out", (dir / "a").string(), "--specimens", store.string()}, dir / "a.txt"),
+      0)
       << slurp(dir / "a.txt");
   EXPECT_NE(slurp(dir / "a.txt").find("specimen: kept for runs with the same preparation"), std::string::npos)
       << slurp(dir / "a.txt");
@@ -305,8 +330,8 @@ TEST(RunCase, ASharedSpecimenGivesTheBitsOfOneItPreparedItself) {
   EXPECT_NE(shared_log.find("prepared by a run with the same preparation"), std::string::npos) << shared_log;
   EXPECT_EQ(shared_log.find("generate: growing"), std::string::npos) << "it must not prepare its own";
 
-  ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "b_fresh").string(), "--set", other_amplitude,
-                    "--set", half_step, "--set", bound.str()},
+  ASSERT_EQ(runDem({"run", case_file.string(), "--out", (dir / "b_fresh").string(), "--set", other_amplitude, "--set",
+                    half_step, "--set", bound.str()},
                    dir / "b_fresh.txt"),
             0)
       << slurp(dir / "b_fresh.txt");
@@ -359,9 +384,9 @@ TEST(RunCase, BlowUpStopsWithStepParticleCauseAndADiagnosticSnapshot) {
   const fs::path case_file = writeCase(dir);
   // An overlap bound no packing meets stands in for a blow-up: the guard's path is the same.
   const fs::path log = dir / "log.txt";
-  EXPECT_NE(runDem({"run", case_file.string(), "--out", (dir / "out").string(), "--set", "numerics.max_overlap=1e-9"},
-                   log),
-            0);
+  EXPECT_NE(
+      runDem({"run", case_file.string(), "--out", (dir / "out").string(), "--set", "numerics.max_overlap=1e-9"}, log),
+      0);
   const std::string text = slurp(log);
   EXPECT_NE(text.find("blew up at step"), std::string::npos) << text;
   EXPECT_NE(text.find("particles "), std::string::npos) << text;
@@ -385,7 +410,8 @@ TEST(RunCase, ASpecimenThatDoesNotHoldItsStressIsRefused) {
                    log),
             0);
   const std::string text = slurp(log);
-  EXPECT_NE(text.find("does not hold its vertical stress at constant height: after 2 holds it came to rest at"), std::string::npos)
+  EXPECT_NE(text.find("does not hold its vertical stress at constant height: after 2 holds it came to rest at"),
+            std::string::npos)
       << text;
   EXPECT_NE(text.find("consolidation.hold_rounds"), std::string::npos) << text;
   EXPECT_FALSE(fs::exists(dir / "out" / "result.h5")) << "a failed run leaves no result";
