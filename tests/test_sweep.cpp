@@ -17,7 +17,6 @@
 #include <fstream>
 #include <map>
 #include <optional>
-#include <set>
 #include <sstream>
 #include <thread>
 
@@ -955,17 +954,18 @@ TEST_F(SweepTest, JobsRepeatEachRunningPointsProgress) {
   const Sweep s = readSweepFile(writeSweep(kHead + "[grid]\n\"material.friction\" = [0.3]\n"));
   std::string log;
   ASSERT_EQ(run(s, dir_ / "out", &log, 2).finished, 1u);
-  // The point's own lines, repeated in the sweep's log under the point's name, each once.
+  // The point's own lines, repeated in the sweep's log under the point's name, each only when it changed.
   const std::string name = pointLabel(s, s.points[0]) + ": ";
   std::size_t repeated = 0;
   std::istringstream lines(log);
-  std::set<std::string> seen;
+  std::string last;
   for (std::string line; std::getline(lines, line);) {
     if (line.rfind(name, 0) != 0) continue;
     const std::string said = line.substr(name.size());
     if (said.rfind("running", 0) == 0 || said.rfind("finished", 0) == 0) continue;
-    EXPECT_TRUE(seen.insert(said).second) << "repeated twice: " << line;
+    EXPECT_NE(said, last) << "repeated though unchanged: " << line;
     EXPECT_NE(readText(dir_ / "out" / s.points[0].folder / "sweep_log.txt").find(said), std::string::npos) << said;
+    last = said;
     ++repeated;
   }
   EXPECT_GT(repeated, 0u) << log;
