@@ -40,9 +40,14 @@ constexpr auto kPollInterval = std::chrono::milliseconds(50);
 struct Job {
   pid_t pid = -1;
   std::size_t point = 0;
-  std::size_t slot = 0;     // which of the jobs' places it runs on (cpu_sets)
-  std::string preparation;  // its preparation key (specimen_store.h)
-  off_t log_start = 0;      // where this run's lines begin in its log
+  std::size_t slot = 0;  // which of the jobs' places it runs on (cpu_sets)
+  // Its preparation key (specimen_store.h), or empty when it resumed from a
+  // checkpoint of its own: such a run may be past its consolidation and
+  // store no specimen (the store emptied meanwhile); better that a point
+  // sharing its key prepare one alongside (the same bits) than wait for the
+  // whole run.
+  std::string preparation;
+  off_t log_start = 0;  // where this run's lines begin in its log
   std::chrono::steady_clock::time_point start;
 };
 
@@ -301,6 +306,7 @@ class JobRunner {
   // A point may start unless another running point prepares the specimen it
   // would take (one preparation per specimen, as one at a time); a point with
   // a checkpoint of its own resumes from it and takes nothing from the store.
+  // Only a job that started afresh counts as preparing (Job::preparation).
   bool mayStart(std::size_t i) {
     std::error_code ec;
     if (fs::exists(checkpointPath(folder(i)), ec)) return true;
@@ -328,7 +334,7 @@ class JobRunner {
       Job j;
       j.point = i;
       j.slot = static_cast<std::size_t>(std::find(slot_busy_.begin(), slot_busy_.end(), false) - slot_busy_.begin());
-      j.preparation = preparationKey(point(i).resolved);
+      if (!resuming) j.preparation = preparationKey(point(i).resolved);
       j.start = std::chrono::steady_clock::now();
       const std::vector<std::string> words = pointRunCommand(o_.dem_binary, out_, point(i), threads_);
       const fs::path program = o_.exec_self ? fs::path("/proc/self/exe") : o_.dem_binary;

@@ -254,6 +254,44 @@ std::vector<std::vector<std::string>> comparableCsv(const fs::path& p) {
 
 fs::file_time_type mtime(const fs::path& p) { return fs::last_write_time(p); }
 
+// Runs `args` (a `dem run` into `folder`) and kills it with SIGKILL once a
+// second checkpoint of its cycling is written; false if it ended first.
+bool killedInItsCycling(std::vector<std::string> args, const fs::path& folder) {
+  const pid_t child = fork();
+  if (child < 0) return false;
+  if (child == 0) {
+    std::vector<char*> argv;
+    for (std::string& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const int null = ::open("/dev/null", O_WRONLY);
+    dup2(null, 2);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  const fs::path shear_started = folder / "work" / "snapshots" / "snap_00001.h5";
+  const fs::path checkpoint = checkpointPath(folder);
+  bool killed = false;
+  std::optional<fs::file_time_type> first;
+  // No time limit: the sanitizers on a loaded machine slow the run many times over.
+  while (!killed) {
+    std::error_code ec;
+    if (fs::exists(shear_started, ec) && fs::exists(checkpoint, ec)) {
+      const auto t = fs::last_write_time(checkpoint, ec);
+      if (!ec && !first) first = t;
+      if (!ec && first && t != *first) {
+        kill(child, SIGKILL);
+        killed = true;
+      }
+    }
+    int status = 0;
+    if (!killed && waitpid(child, &status, WNOHANG) == child) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  int status = 0;
+  if (killed) waitpid(child, &status, 0);
+  return killed && !fs::exists(resultPath(folder)) && fs::exists(checkpoint);
+}
+
 // ---- reading summary.h5 with the plain C API, as another tool would
 
 std::string h5StringAttribute(hid_t obj, const char* name) {
@@ -680,41 +718,7 @@ TEST_F(SweepTest, KilledPointResumesFromItsCheckpoint) {
   std::vector<std::string> args = {
       DEM_BINARY, "run", s.points[0].case_file.string(), "--out", folder.string(), "--resume", "--threads", "1"};
   for (const std::string& a : s.points[0].assignments()) args.insert(args.end(), {"--set", a});
-  const pid_t child = fork();
-  ASSERT_GE(child, 0);
-  if (child == 0) {
-    std::vector<char*> argv;
-    for (std::string& a : args) argv.push_back(a.data());
-    argv.push_back(nullptr);
-    const int null = ::open("/dev/null", O_WRONLY);
-    dup2(null, 2);
-    execv(argv[0], argv.data());
-    _exit(127);
-  }
-  const fs::path shear_started = folder / "work" / "snapshots" / "snap_00001.h5";
-  const fs::path checkpoint = checkpointPath(folder);
-  bool killed = false;
-  std::optional<fs::file_time_type> first;
-  // No time limit: the sanitizers on a loaded machine slow the run many times over.
-  while (!killed) {
-    std::error_code ec;
-    if (fs::exists(shear_started, ec) && fs::exists(checkpoint, ec)) {
-      const auto t = fs::last_write_time(checkpoint, ec);
-      if (!ec && !first) first = t;
-      if (!ec && first && t != *first) {
-        kill(child, SIGKILL);
-        killed = true;
-      }
-    }
-    int status = 0;
-    if (!killed && waitpid(child, &status, WNOHANG) == child) break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  }
-  int status = 0;
-  if (killed) waitpid(child, &status, 0);
-  ASSERT_TRUE(killed) << "the run ended before a checkpoint of the cycling appeared";
-  ASSERT_FALSE(fs::exists(resultPath(folder)));
-  ASSERT_TRUE(fs::exists(checkpoint));
+  ASSERT_TRUE(killedInItsCycling(args, folder)) << "the run ended before a checkpoint of the cycling appeared";
 
   std::string log;
   const SweepReport r = run(s, out, &log);
@@ -921,6 +925,28 @@ TEST_F(SweepTest, JobsStartAWaitingPointWhenThePreparerFails) {
   EXPECT_NE(log.find(pointLabel(s, s.points[1]) + ": waits for the specimen"), std::string::npos) << log;
   for (const PointRecord& p : r.points)
     EXPECT_NE(p.message.find("looser than the target"), std::string::npos) << p.message;
+}
+
+TEST_F(SweepTest, JobsDoNotWaitForAResumedRunsSpecimen) {
+  // Two points of one preparation; the first killed in its cycling, then the store emptied:
+  // resumed, the first stores no specimen, so the second prepares its own at once.
+  const Sweep s = readSweepFile(writeSweep(kHead + R"(
+[grid]
+"cyclic.strain_amplitude" = ["0.2 %", "0.3 %"]
+[set]
+"cyclic.max_cycles" = 2
+"output.checkpoint_steps" = 500
+)"));
+  const fs::path out = fs::absolute(dir_ / "out");
+  ASSERT_TRUE(killedInItsCycling(pointRunCommand(DEM_BINARY, out, s.points[0], 1), out / s.points[0].folder))
+      << "the first point ended before a checkpoint of its cycling";
+  fs::remove_all(sweepSpecimenStore(out));
+  std::string log;
+  EXPECT_EQ(run(s, out, &log, 2).finished, 2u) << log;
+  EXPECT_NE(log.find(pointLabel(s, s.points[0]) + ": resuming from its checkpoint"), std::string::npos) << log;
+  EXPECT_EQ(log.find("waits for the specimen"), std::string::npos) << log;
+  run(s, dir_ / "one_at_a_time");
+  EXPECT_EQ(comparableCsv(out / "summary.csv"), comparableCsv(dir_ / "one_at_a_time" / "summary.csv"));
 }
 
 TEST_F(SweepTest, JobsTellHowARunWithoutAMessageEnded) {
