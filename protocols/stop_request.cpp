@@ -1,6 +1,9 @@
 #include "stop_request.h"
 
+#include <pthread.h>
 #include <signal.h>
+
+#include <csignal>
 
 namespace dem {
 namespace {
@@ -32,7 +35,7 @@ void installStopHandlers() {
   sigset_t forwarded;
   sigemptyset(&forwarded);
   sigaddset(&forwarded, kForwardedStopSignal);
-  sigprocmask(SIG_UNBLOCK, &forwarded, nullptr);
+  pthread_sigmask(SIG_UNBLOCK, &forwarded, nullptr);
 }
 
 bool stopRequested() { return g_stop_requested != 0; }
