@@ -25,6 +25,7 @@ add_library(dem_protocols
   simple_shear.cpp
   specimen.cpp
   stop_request.cpp
+  point_process.cpp
   sweep_file.cpp
   sweep_jobs.cpp
   sweep_run.cpp

@@ -76,10 +76,10 @@ fs::path thisBinary() {
 }
 
 void listCommands(const Sweep& sweep, const fs::path& out, int threads) {
-  const fs::path root = fs::absolute(out).lexically_normal();
+  const fs::path root = fs::absolute(out).lexically_normal(), dem = thisBinary();
   for (const SweepPoint& p : sweep.points) {
     std::string line;
-    for (const std::string& word : pointRunCommand(thisBinary(), root, p, threads)) {
+    for (const std::string& word : pointRunCommand(dem, root, p, threads)) {
       if (!line.empty()) line += ' ';
       line += shellQuote(word);
     }

@@ -107,9 +107,9 @@ class SweepTest : public ::testing::Test {
     return "";
   }
 
-  // jobs > 1: the points run as `dem run` processes of the built binary.
-  SweepReport run(const Sweep& s, const fs::path& out, std::string* log = nullptr, int jobs = 1) {
-    std::ostringstream text;
+  // One thread a point, the log into `text`; jobs > 1: the points run as
+  // `dem run` processes of jobs_binary_.
+  SweepOptions options(const fs::path& out, std::ostringstream& text, int jobs = 1) const {
     SweepOptions o;
     o.out_dir = out;
     o.threads = 1;
@@ -117,7 +117,12 @@ class SweepTest : public ::testing::Test {
     o.dem_binary = jobs_binary_;
     o.status_interval_s = status_interval_s_;
     o.log = &text;
-    SweepReport r = runSweep(s, o);
+    return o;
+  }
+
+  SweepReport run(const Sweep& s, const fs::path& out, std::string* log = nullptr, int jobs = 1) {
+    std::ostringstream text;
+    SweepReport r = runSweep(s, options(out, text, jobs));
     if (log) *log = text.str();
     return r;
   }
@@ -872,15 +877,9 @@ TEST_F(SweepTest, JobsStopOnRequestAndResume) {
     }
   });
   std::ostringstream text;
-  SweepOptions o;
-  o.out_dir = out;
-  o.threads = 1;
-  o.jobs = 2;
-  o.dem_binary = DEM_BINARY;
-  o.log = &text;
   bool stopped = false;
   try {
-    runSweep(s, o);
+    runSweep(s, options(out, text, 2));
   } catch (const RunStopped&) {
     stopped = true;
   } catch (const std::exception& e) {
