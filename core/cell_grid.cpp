@@ -162,6 +162,13 @@ void CellGrid::adoptSortedOrder() {
   for (std::size_t k = 0; k < sorted_.size(); ++k) sorted_[k] = static_cast<std::int32_t>(k);
 }
 
+std::size_t CellGrid::orderBreaks() const {
+  std::size_t breaks = 0;
+  for (std::size_t i = 1; i < bucket_of_particle_.size(); ++i)
+    breaks += bucket_of_particle_[i] < bucket_of_particle_[i - 1];
+  return breaks;
+}
+
 int CellGrid::neighbourBuckets(double px, double py, double pz, std::array<std::uint32_t, 27>& out) const {
   const auto c = cellOf(px, py, pz);
   int count = 0;

@@ -50,6 +50,9 @@ class CellGrid {
   // Declares that the particles have been permuted into sortedOrder(), so
   // particle k is now the k-th entry: bucket b holds indices [start(b), start(b+1)).
   void adoptSortedOrder();
+  // How many particles follow one whose bucket comes later (0: the particles
+  // are in bucket order), in the order they were binned in.
+  std::size_t orderBreaks() const;
 
   std::int32_t bucketStart(std::uint32_t b) const { return bucket_start_[b]; }
   std::int32_t bucketEnd(std::uint32_t b) const { return bucket_start_[b + 1]; }

@@ -142,7 +142,9 @@ void System::updateNeighbours() {
     ++displacement_measures_;
   }
   if (neighboursStale(max_displacement2_)) {
-    rebuild();
+    // Sorted only after an edit (and at the first search): the order then
+    // changes at the same step whenever the lists are searched.
+    rebuild(gridOfPositions(), rebuild_requested_ && params_.sort_by_cell);
   } else if (forceListStale(max_displacement2_, 0.0)) {
     refreshForceList();
   }
@@ -186,16 +188,26 @@ void System::recordTravel(const PassDisplacement& d, bool measured) {
   displacement_known_ = measured ? DisplacementKnown::Measured : DisplacementKnown::Bound;
 }
 
-void System::rebuild() {
-  const std::size_t n = particles_.size();
-  const double cell = 2.0 * maxRadius() + params_.skin;
-  // The grid serves this search only: between searches its memory is free.
+// The grid serves one search only: between searches its memory is free.
+CellGrid System::gridOfPositions() const {
   CellGrid grid;
-  grid.build(particles_.pos(0), particles_.pos(1), particles_.pos(2), n, cell);
+  grid.build(particles_.pos(0), particles_.pos(1), particles_.pos(2), particles_.size(),
+             2.0 * maxRadius() + params_.skin);
+  return grid;
+}
 
+void System::keepCellOrder() {
+  if (!params_.sort_by_cell || rebuild_requested_ || steps_ == 0 || steps_ % kOrderCheckInterval != 0) return;
+  CellGrid grid = gridOfPositions();
+  const double breaks = static_cast<double>(grid.orderBreaks());
+  if (breaks > kOrderBreaksAllowed * static_cast<double>(particles_.size())) rebuild(std::move(grid), true);
+}
+
+void System::rebuild(CellGrid grid, bool sort) {
+  const std::size_t n = particles_.size();
   spellOutIndexAtBuild();
   AlignedVector<std::int32_t> new_to_old(index_at_build_);
-  if (params_.sort_by_cell) {
+  if (sort) {
     const auto order = grid.sortedOrder();
     particles_.permute(order);
     for (std::size_t k = 0; k < n; ++k) new_to_old[k] = index_at_build_[static_cast<std::size_t>(order[k])];
@@ -303,6 +315,7 @@ void System::step() {
   const ScopedTeam team(alone ? 1 : threads);
   steps_alone_ += alone;
   const double start = may_go_alone ? omp_get_wtime() : 0.0;
+  keepCellOrder();
   updateNeighbours();
   const bool measure = stepMeasuresDisplacement();
   const PassDisplacement travel = std::visit(

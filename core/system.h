@@ -49,7 +49,9 @@ struct SystemParams {
   double mass_scale = 1.0;                            // density scaling factor for inertia (1: none), -
   double local_damping = 0.0;                         // PFC local damping coefficient alpha, -
   Eigen::Vector3d gravity = Eigen::Vector3d::Zero();  // m/s^2
-  bool sort_by_cell = true;                           // reorder particles along the grid at each rebuild
+  // Reorder the particles along the cell grid at the first search, after
+  // every edit, and when the order has worn (System::kOrderCheckInterval).
+  bool sort_by_cell = true;
 };
 
 class StateReader;
@@ -163,6 +165,18 @@ class System {
   // Steps so far that ran on one thread while more were to hand (not state:
   // a count for tests and benchmarks).
   std::uint64_t stepsOnOneThread() const { return steps_alone_; }
+  // The particles are put in the cell grid's order at the first cell search,
+  // at every search after an edit, and at a check every kOrderCheckInterval
+  // steps when more than kOrderBreaksAllowed of them have come out of it;
+  // a search the skin asks for keeps their order. When such a search falls
+  // depends on the force list's refreshes and the displacement bound
+  // (displacement_watch.h), and a sum in another order has other bits; so
+  // with a fixed time step the bits depend on the positions alone, never on
+  // when the lists were rebuilt (test WhenTheListsAreSearchedNeverChangesTheBits;
+  // until 2026-12-24 every search sorted). The automatic time step is
+  // re-evaluated at every search, and so follows their timing.
+  static constexpr std::uint64_t kOrderCheckInterval = 500;
+  static constexpr double kOrderBreaksAllowed = 1.0 / 64.0;
   void step();
   void run(std::uint64_t steps) {
     for (std::uint64_t s = 0; s < steps; ++s) step();
@@ -218,7 +232,12 @@ class System {
   double forceGap() const { return params_.force_gap_fraction * params_.skin; }
   void revalidateTimeStep();
   void spellOutIndexAtBuild();
-  void rebuild();
+  // A cell search with the grid of the present positions; sorts the
+  // particles into its order when `sort`.
+  void rebuild(CellGrid grid, bool sort);
+  CellGrid gridOfPositions() const;
+  // At the scheduled checks, a sort when the order has worn (kOrderCheckInterval).
+  void keepCellOrder();
   void refreshForceList();
   void reduceWallForces();
   double maxRadius() const;

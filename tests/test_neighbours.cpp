@@ -283,6 +283,60 @@ TEST(NeighbourSearch, TheForceListGivesTheBitsOfTheFullList) {
   }
 }
 
+namespace {
+
+// A gas of 512 spheres at up to 2 m/s, their gaps 0.4 radii at the start, in
+// a box of still walls, in the default order policy (sorted only at the
+// scheduled checks), run for `steps` steps; the steps at which a cell search
+// ran, each counted as the step it preceded.
+std::vector<double> runSortedGasWithForceGap(double force_gap_fraction, int steps,
+                                             std::vector<std::uint64_t>& searched_at, bool& resorted) {
+  SystemParams sp;
+  sp.skin = 2e-5;
+  sp.force_gap_fraction = force_gap_fraction;
+  System s(linearSpringLaw(sandLaw()), sp);
+  const double r = 1e-4, squeeze = -0.2;
+  addSqueezedLattice(s, 8, r, squeeze, 0.1, 2.0, 5);
+  addBoxWalls(s, latticeSide(8, r, squeeze), 1e6, 0.475);
+  s.setTimeStep(1e-8);
+  searched_at.clear();
+  std::vector<std::int64_t> first_order;
+  const auto ids = [&s] {
+    return std::vector<std::int64_t>(s.particles().ids(), s.particles().ids() + s.particles().size());
+  };
+  for (int k = 0; k < steps; ++k) {
+    const std::uint64_t before = s.rebuildCount();
+    s.step();
+    if (s.rebuildCount() != before) searched_at.push_back(s.stepCount() - 1);
+    if (k == 0) first_order = ids();
+  }
+  resorted = first_order != ids();
+  return particleColumns(s);
+}
+
+}  // namespace
+
+// When the lists are rebuilt never changes the bits, even where the cell
+// searches sort the particles: a search the skin asks for keeps their order,
+// which changes only at the scheduled sorts, decided by the positions alone.
+// (Until 2026-12-24 every search sorted, so that a run whose force list was
+// refreshed at other steps searched at other steps and summed in another order.)
+TEST(NeighbourSearch, WhenTheListsAreSearchedNeverChangesTheBits) {
+  std::vector<std::uint64_t> searched_full, searched_short;
+  bool resorted = false;
+  const std::vector<double> full = runSortedGasWithForceGap(1.0, 4000, searched_full, resorted);
+  ASSERT_GT(searched_full.size(), 2u) << "the run should search more than at its start";
+  ASSERT_TRUE(resorted) << "the gas should wear its order enough for a scheduled sort";
+  bool searched_elsewhere = false;
+  for (double gap : {0.5, 0.2, 0.1, 0.05}) {
+    const std::vector<double> close = runSortedGasWithForceGap(gap, 4000, searched_short, resorted);
+    searched_elsewhere = searched_elsewhere || searched_short != searched_full;
+    ASSERT_EQ(full.size(), close.size());
+    EXPECT_EQ(std::memcmp(full.data(), close.data(), full.size() * sizeof(double)), 0) << "gap " << gap;
+  }
+  EXPECT_TRUE(searched_elsewhere) << "the force gap should move the searches, or the test shows nothing";
+}
+
 // A cell search between steps (after an edit, a mass scale, a time step)
 // carries the last forces of pair and wall contacts, so a particle's net force
 // is still there, to rounding (the search reorders the sums).
