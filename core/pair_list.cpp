@@ -118,19 +118,34 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
   // the passes: each reads a partner's position from wherever it lies in
   // memory. Both passes split the rows alike, so the thread that fills a
   // stretch of the arrays is the one that first touched its pages.
+  const bool has_past = previous.size() > 0 && static_cast<int>(previous.history.size()) == history_size;
+  const bool carries_force = previous.result.size() == previous.size();
+  // The same particle order (a refresh, or a search that kept the order): old
+  // and new rows are both ascending in the second member, so one merge per
+  // row finds the slots.
+  const bool same_order = has_past && new_to_old.empty() && previous.row_start.size() == n + 1;
   FillLaterVector<std::uint8_t> is_close(candidates.size());
   out.row_start.resize(n + 1);
   out.row_start[0] = 0;
 #pragma omp parallel for schedule(static)
   for (std::ptrdiff_t i = 0; i < nn; ++i) {
+    const std::size_t row = static_cast<std::size_t>(i);
     std::int32_t count = 0;
-    const auto [begin, end] = candidateRow(static_cast<std::size_t>(i));
+    std::size_t old_slot = same_order ? static_cast<std::size_t>(previous.row_start[row]) : 0;
+    const std::size_t old_end = same_order && carries_force ? static_cast<std::size_t>(previous.row_start[row + 1]) : 0;
+    const auto [begin, end] = candidateRow(row);
     for (std::size_t k = begin; k < end; ++k) {
-      const bool c = close(static_cast<std::size_t>(i), k);
+      // In the same order, a pair that carries a force stays, however far
+      // apart its members are now: in a wave of steps (step_wave.h) a
+      // particle may yet gather it.
+      const std::int32_t j = candidates.second[k];
+      while (old_slot < old_end && previous.second[old_slot] < j) ++old_slot;
+      const bool carries = old_slot < old_end && previous.second[old_slot] == j && previous.carriesForce(old_slot);
+      const bool c = carries || close(row, k);
       is_close[k] = c;
       count += c ? 1 : 0;
     }
-    out.row_start[static_cast<std::size_t>(i) + 1] = count;
+    out.row_start[row + 1] = count;
   }
   for (std::size_t i = 0; i < n; ++i) out.row_start[i + 1] += out.row_start[i];
   const std::size_t pairs = static_cast<std::size_t>(out.row_start[n]);
@@ -142,11 +157,6 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
   out.history.resize(static_cast<std::size_t>(history_size));
   for (auto& column : out.history) column.reserve(room), column.resize(pairs);
 
-  const bool has_past = previous.size() > 0 && static_cast<int>(previous.history.size()) == history_size;
-  const bool carries_force = previous.result.size() == previous.size();
-  // The same particle order (a refresh): old and new rows are both ascending
-  // in the second member, so one merge per row finds the slots.
-  const bool same_order = has_past && new_to_old.empty() && previous.row_start.size() == n + 1;
 #pragma omp parallel for schedule(static)
   for (std::ptrdiff_t i = 0; i < nn; ++i) {
     const std::size_t row = static_cast<std::size_t>(i);

@@ -72,10 +72,13 @@ void markCandidates(const ParticleStore& particles, const CandidateList& candida
       const std::int32_t j = candidates.second[k];
       const std::size_t p = static_cast<std::size_t>(j);
       const bool in_old = old < old_end && list.second[old] == j;
+      // A pair that carries a force stays, however far apart its members are
+      // now: in a wave of steps (step_wave.h) a particle may yet gather it.
+      const bool carries = in_old && list.carriesForce(old);
       old += in_old ? 1 : 0;
       const double dx = x[p] - x[i], dy = y[p] - y[i], dz = z[p] - z[i];
       const double reach = r[i] + r[p] + gap;
-      const bool close = dx * dx + dy * dy + dz * dz < reach * reach;
+      const bool close = carries || dx * dx + dy * dy + dz * dz < reach * reach;
       state[k] = static_cast<std::uint8_t>((close ? kClose : 0) | (in_old ? kInOld : 0));
       fresh += close ? 1 : 0;
       kept += close && in_old ? 1 : 0;

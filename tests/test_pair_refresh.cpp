@@ -37,8 +37,22 @@ PairList labelled(const PairList& list) {
   PairList out = list;
   for (std::size_t h = 0; h < out.history.size(); ++h)
     for (std::size_t k = 0; k < out.size(); ++k) out.history[h][k] = 1.0 + static_cast<double>(k) + 0.25 * h;
+  // Every other slot carries no force (a pair not touching), so that it may
+  // leave the list; one that carries a force stays however far it moved.
   for (std::size_t k = 0; k < out.size(); ++k)
-    for (int c = 0; c < 3; ++c) out.result[k].force[c] = -static_cast<double>(k) - c, out.result[k].arm[c] = k + c;
+    for (int c = 0; c < 3; ++c) {
+      const bool carries = k % 2 == 0;
+      out.result[k].force[c] = carries ? -static_cast<double>(k) - c - 1.0 : 0.0;
+      out.result[k].arm[c] = carries ? static_cast<double>(k + c) : 0.0;
+    }
+  return out;
+}
+
+// The pairs of `list` that carry a force.
+PairList carrying(const PairList& list) {
+  PairList out;
+  for (std::size_t k = 0; k < list.size(); ++k)
+    if (list.carriesForce(k)) out.first.push_back(list.first[k]), out.second.push_back(list.second[k]);
   return out;
 }
 
@@ -110,6 +124,7 @@ TEST(PairRefresh, InItsOwnArraysGivesTheFreshListOnAnyThreadCount) {
     if (c.gap < gap) {
       EXPECT_LT(fresh.size(), before.size());
     }
+    EXPECT_EQ(pairsNotIn(carrying(before), fresh), 0u) << "every pair that carries a force should stay";
     if (c.gap == gap && c.reach > 0.0) {
       EXPECT_GT(pairsNotIn(before, fresh), 0u) << "some pairs should leave";
       EXPECT_GT(pairsNotIn(fresh, before), 0u) << "some pairs should join";
