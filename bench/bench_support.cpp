@@ -50,8 +50,10 @@ System warmedUpSystem(const Packing& packing, int warmup_steps) {
   return system;
 }
 
-void setParticleCounters(benchmark::State& state, std::size_t particles, double loop_s) {
-  const double particle_steps = static_cast<double>(particles) * static_cast<double>(state.iterations());
+void setParticleCounters(benchmark::State& state, std::size_t particles, double loop_s,
+                         std::int64_t steps_per_iteration) {
+  const double particle_steps = static_cast<double>(particles) * static_cast<double>(state.iterations()) *
+                                static_cast<double>(steps_per_iteration);
   state.counters["particles"] = static_cast<double>(particles);
   state.counters["particle_steps_per_s"] = benchmark::Counter(particle_steps, benchmark::Counter::kIsRate);
   state.counters["ns_per_particle_step"] = particle_steps > 0.0 ? 1e9 * loop_s / particle_steps : 0.0;

@@ -43,7 +43,9 @@ double timedLoop(benchmark::State& state, Body&& body) {
 
 // particles, particle_steps_per_s and ns_per_particle_step over a timed loop
 // of loop_s seconds in which one iteration touches every particle once.
-void setParticleCounters(benchmark::State& state, std::size_t particles, double loop_s);
+// `steps_per_iteration`: steps each iteration runs (System::run of a wave).
+void setParticleCounters(benchmark::State& state, std::size_t particles, double loop_s,
+                         std::int64_t steps_per_iteration = 1);
 
 // rebuilds (cell searches after the first), refreshes of the force list, and
 // measures_per_step, the share of steps that measured the displacement since

@@ -3,11 +3,14 @@
 // `sweep` runs the step as a case would (System::StepSchedule::Automatic:
 // fused from kFusedStepFromParticles on, and on one thread at every size);
 // sweep_two_passes and sweep_fused force one schedule at every size, to show
-// what fusing saves where.
+// what fusing saves where; sweep_run runs the steps as System::run does, in
+// waves where it may.
+#include <algorithm>
 #include <string>
 
 #include "bench_registry.h"
 #include "bench_support.h"
+#include "step_wave.h"
 
 namespace dem::bench {
 namespace {
@@ -27,9 +30,30 @@ void sweepBenchmark(benchmark::State& state, std::int64_t target, std::int64_t t
       static_cast<double>(system.stepsOnOneThread() - alone_before) / static_cast<double>(state.iterations());
 }
 
+// Steps as System::run takes them: from kWavesFromParticles on a team of
+// one, kWaveSteps at a time in one sweep (step_wave.h); an iteration is a wave.
+void sweepRunBenchmark(benchmark::State& state, std::int64_t target, std::int64_t threads) {
+  useThreads(threads);
+  System system = warmedUpSystem(sweepPacking(target), 0);
+  const std::uint64_t waves_before = system.waveCount();
+  const double loop_s = timedLoop(state, [&] { system.run(kWaveSteps); });
+  setParticleCounters(state, system.particles().size(), loop_s, kWaveSteps);
+  setListCounters(state, system);
+  state.counters["waves"] =
+      static_cast<double>(system.waveCount() - waves_before) / static_cast<double>(state.iterations());
+  state.counters["updates_in_waves"] = static_cast<double>(system.updatesInWaves());
+}
+
 }  // namespace
 
 void registerSweepBenchmarks() {
+  for (std::int64_t n : kSweepSizes)
+    for (std::int64_t threads : {1, 2})
+      benchmark::RegisterBenchmark(("sweep_run/N:" + std::to_string(n) + "/omp:" + std::to_string(threads)).c_str(),
+                                   sweepRunBenchmark, n, threads)
+          ->Iterations(std::max<std::int64_t>(5, iterationsFor(static_cast<double>(n), 1.0, 10) / kWaveSteps))
+          ->UseRealTime()
+          ->Unit(benchmark::kMillisecond);
   using Schedule = System::StepSchedule;
   const std::pair<const char*, Schedule> families[] = {
       {"sweep", Schedule::Automatic}, {"sweep_two_passes", Schedule::TwoPasses}, {"sweep_fused", Schedule::Fused}};

@@ -56,7 +56,8 @@ struct CellOrder {
 
 void CellGrid::numberCells() {
   const std::size_t cells = static_cast<std::size_t>(dims_[0] * dims_[1] * dims_[2]);
-  if (cell_rank_.size() == cells && numbered_dims_ == dims_) return;  // same grid as last time
+  if (cell_rank_.size() == cells && numbered_dims_ == dims_ && numbered_layers_everywhere_ == layers_everywhere_)
+    return;  // same grid as last time
   // The zone lies across the longest axis (the first of equals).
   int axis = 0;
   for (int c = 1; c < 3; ++c)
@@ -72,7 +73,7 @@ void CellGrid::numberCells() {
         const std::int64_t layer = static_cast<std::int64_t>(q[axis]) - middle;  // the zone: [-k, k)
         CellOrder& o = order[static_cast<std::size_t>(c)];
         o.cell = static_cast<std::uint32_t>(c);
-        if (layer < -kLayeredCells || layer >= kLayeredCells) {
+        if (!layers_everywhere_ && (layer < -kLayeredCells || layer >= kLayeredCells)) {
           o.group = layer < 0 ? 0 : 2;
           o.key = spreadBits(q[0]) | spreadBits(q[1]) << 1 | spreadBits(q[2]) << 2;
         } else {
@@ -85,6 +86,7 @@ void CellGrid::numberCells() {
   cell_rank_.resize(cells);
   for (std::size_t rank = 0; rank < cells; ++rank) cell_rank_[order[rank].cell] = static_cast<std::uint32_t>(rank);
   numbered_dims_ = dims_;
+  numbered_layers_everywhere_ = layers_everywhere_;
 }
 
 std::uint32_t CellGrid::bucketOf(std::int64_t ix, std::int64_t iy, std::int64_t iz) const {
@@ -96,10 +98,11 @@ std::uint32_t CellGrid::bucketOf(std::int64_t ix, std::int64_t iy, std::int64_t 
   return static_cast<std::uint32_t>(h & hash_mask_);
 }
 
-void CellGrid::build(Lane<const double> x, Lane<const double> y, Lane<const double> z, std::size_t n,
-                     double cell_size) {
+void CellGrid::build(Lane<const double> x, Lane<const double> y, Lane<const double> z, std::size_t n, double cell_size,
+                     bool layers_everywhere) {
   if (!(cell_size > 0.0)) throw std::invalid_argument("cell size must be positive");
   cell_size_ = cell_size;
+  layers_everywhere_ = layers_everywhere;
   inv_cell_ = 1.0 / cell_size;
 
   std::array<double, 3> hi{};

@@ -42,7 +42,10 @@ class CellGrid {
 
   // Bins n particles with cells of edge cell_size (>= the largest interaction
   // distance). Afterwards sortedOrder() lists particle indices bucket by bucket.
-  void build(Lane<const double> x, Lane<const double> y, Lane<const double> z, std::size_t n, double cell_size);
+  // With `layers_everywhere`, every layer of cells across the longest axis
+  // is numbered in turn, each along a 2D Morton curve, not only the zone.
+  void build(Lane<const double> x, Lane<const double> y, Lane<const double> z, std::size_t n, double cell_size,
+             bool layers_everywhere = false);
 
   // The particles in bucket order: a permutation new_to_old for ParticleStore::permute.
   std::span<const std::int32_t> sortedOrder() const { return sorted_; }
@@ -75,6 +78,7 @@ class CellGrid {
   std::array<double, 3> lo_{};
   std::array<std::int64_t, 3> dims_{};
   std::array<std::int64_t, 3> numbered_dims_{};  // the dims cell_rank_ was numbered for
+  bool layers_everywhere_ = false, numbered_layers_everywhere_ = false;
   bool hashed_ = false;
   std::uint64_t hash_mask_ = 0;
   // The dense grid's numbering: the Morton curve through the cells below the

@@ -7,6 +7,7 @@
 
 #include "fused_step.h"
 #include "pair_forces.h"
+#include "step_wave.h"
 
 namespace dem {
 
@@ -189,10 +190,14 @@ void System::recordTravel(const PassDisplacement& d, bool measured) {
 }
 
 // The grid serves one search only: between searches its memory is free.
+// From kWavesFromParticles on, every layer of cells comes in turn (as the
+// middle ones always do), so that a wave's fronts trail each other by about
+// one layer (step_wave.h); on the Morton curve a few pairs join particles
+// half the system apart.
 CellGrid System::gridOfPositions() const {
   CellGrid grid;
   grid.build(particles_.pos(0), particles_.pos(1), particles_.pos(2), particles_.size(),
-             2.0 * maxRadius() + params_.skin);
+             2.0 * maxRadius() + params_.skin, particles_.size() >= kWavesFromParticles);
   return grid;
 }
 
@@ -333,6 +338,127 @@ void System::step() {
   if (may_go_alone) team_choice_.record(steps_, omp_get_wtime() - start);
   time_ += motion_.dt;
   ++steps_;
+}
+
+void System::run(std::uint64_t steps) {
+  while (steps > 0) {
+    if (steps >= static_cast<std::uint64_t>(kWaveSteps) && waveMayStart()) {
+      stepWave();
+      steps -= static_cast<std::uint64_t>(kWaveSteps);
+    } else {
+      step();
+      --steps;
+    }
+  }
+}
+
+bool System::waveMayStart() const {
+  if (wave_schedule_ == WaveSchedule::Never || particles_.size() == 0) return false;
+  if (wave_schedule_ == WaveSchedule::Automatic &&
+      (particles_.size() < kWavesFromParticles || omp_get_max_threads() != 1 || omp_in_parallel()))
+    return false;
+  if (!(motion_.dt > 0.0) || auto_dt_safety_ > 0.0 || rebuild_requested_) return false;
+  // No order check after the wave's first step (keepCellOrder runs before it).
+  for (std::uint64_t s = steps_ + 1; params_.sort_by_cell && s < steps_ + kWaveSteps; ++s)
+    if (s % kOrderCheckInterval == 0) return false;
+  // Walls slow enough that lists updated at one front's walls hold for every front's.
+  const double rounding = BuildPositions::kOffsetRounding * params_.skin;
+  for (const Wall& w : walls_)
+    if (!(kWaveSteps * w.stepTravel(motion_.dt) < 0.25 * forceGap() - rounding)) return false;
+  return true;
+}
+
+double System::waveAllowance2() const {
+  const double rounding = BuildPositions::kOffsetRounding * params_.skin;
+  const double half_gap = std::max(0.0, 0.5 * forceGap() - rounding);
+  const double to_search = std::max(0.0, 0.5 * params_.skin - rounding - travel_before_refresh_);
+  const double allowed = std::min(half_gap, to_search);
+  return allowed * allowed;
+}
+
+// With the lists just brought up to date: that the wall lists hold for
+// every front's walls while no particle moves beyond the allowance.
+bool System::waveListsHold() const {
+  if (forceListStale(waveAllowance2(), kWaveSteps)) return false;
+  for (const Wall& w : walls_)
+    if (w.travel_since_build + kWaveSteps * w.stepTravel(motion_.dt) > 0.5 * params_.skin) return false;
+  return true;
+}
+
+void System::stepWave() {
+  const ScopedTeam team(1);
+  keepCellOrder();
+  updateNeighbours();
+  if (!waveListsHold()) {
+    for (int k = 0; k < kWaveSteps; ++k) step();
+    return;
+  }
+  std::vector<std::vector<Wall>> walls_at(static_cast<std::size_t>(kWaveSteps), walls_);
+  for (std::size_t k = 1; k < walls_at.size(); ++k)
+    for (Wall& w : walls_at[k])
+      for (std::size_t j = 0; j < k; ++j) w.advance(motion_.dt);
+  const WaveParts parts{particles_, pairs_, candidates_, wall_contacts_, built_at_};
+  bool searched_in_wave = false;
+  const WaveOutcome outcome = std::visit(
+      [&](const auto& law) {
+        return dem::stepWave(law, motion_, walls_at, parts, waveAllowance2(), [&](int front) {
+          const std::uint64_t searches = rebuilds_;
+          const double allowance = updateListsInWave(walls_at[static_cast<std::size_t>(front)]);
+          searched_in_wave = searched_in_wave || rebuilds_ != searches;
+          return allowance;
+        });
+      },
+      law_);
+  step_travel_ = std::sqrt(outcome.last_step.step2);
+  max_displacement2_ = outcome.last_step.since_refresh2;
+  displacement_known_ = DisplacementKnown::Measured;
+  reduceWallForces();
+  for (int k = 0; k < kWaveSteps; ++k) {
+    for (Wall& w : walls_) w.advance(motion_.dt);
+    time_ += motion_.dt;
+  }
+  // The walls' travel since the lists' last update, made at front k's walls.
+  if (outcome.last_update_front >= 0) {
+    const double steps_since = kWaveSteps - outcome.last_update_front;
+    for (Wall& w : walls_) {
+      w.travel_since_refresh = steps_since * w.stepTravel(motion_.dt);
+      if (searched_in_wave) w.travel_since_build = w.travel_since_refresh;
+    }
+  }
+  steps_ += kWaveSteps;
+  ++waves_;
+  updates_in_waves_ += static_cast<std::uint64_t>(outcome.updates);
+}
+
+// A search only when the particles' travel since the last asks for one,
+// and then in their present order (a sort would give other bits than the
+// steps one at a time).
+double System::updateListsInWave(std::vector<Wall>& walls_of_front) {
+  const auto carrying = [this] {
+    std::size_t count = 0;
+    for (std::size_t k = 0; k < pairs_.size(); ++k) count += pairs_.carriesForce(k) ? 1 : 0;
+    return count;
+  };
+  const std::size_t carrying_before = carrying();
+  walls_.swap(walls_of_front);
+  max_displacement2_ = measureDisplacement2();
+  displacement_known_ = DisplacementKnown::Measured;
+  ++displacement_measures_;
+  if (neighboursStale(max_displacement2_)) {
+    rebuild(gridOfPositions(), false);
+  } else {
+    refreshForceList();
+  }
+  walls_.swap(walls_of_front);
+  // A pair that carries a force is kept by either update while its members
+  // stay within the skin (pair_list.h); one lost would leave a particle
+  // still to gather it without its force.
+  if (carrying() < carrying_before)
+    throw std::runtime_error(
+        "a particle moved farther than the neighbour skin (" + std::to_string(params_.skin) +
+        " m) within a wave of steps: the time step is too large for the skin; run one step at a time "
+        "(System::WaveSchedule::Never) or with a larger skin");
+  return waveAllowance2();
 }
 
 void System::computeForces() {

@@ -178,9 +178,22 @@ class System {
   static constexpr std::uint64_t kOrderCheckInterval = 500;
   static constexpr double kOrderBreaksAllowed = 1.0 / 64.0;
   void step();
-  void run(std::uint64_t steps) {
-    for (std::uint64_t s = 0; s < steps; ++s) step();
-  }
+  // Runs `steps` steps; where it may, kWaveSteps of them at a time in one
+  // sweep over the particles (step_wave.h), which gives the bits of the
+  // steps one at a time. Automatic: in waves from kWavesFromParticles
+  // particles on a team of one (beyond the L3, where the fronts after the
+  // first find in cache what the first brought in); Always: at any size, on
+  // one thread whatever the team (for tests); Never: one step at a time.
+  // A wave needs a fixed time step and walls that move less in a wave than a
+  // quarter of the force list's gap, and does not span an order check.
+  enum class WaveSchedule { Automatic, Always, Never };
+  static constexpr std::size_t kWavesFromParticles = 131072;
+  void setWaveSchedule(WaveSchedule schedule) { wave_schedule_ = schedule; }
+  void run(std::uint64_t steps);
+  // Waves run so far, and the lists' updates within them (not state: counts
+  // for tests and benchmarks).
+  std::uint64_t waveCount() const { return waves_; }
+  std::uint64_t updatesInWaves() const { return updates_in_waves_; }
   double time() const { return time_; }
   std::uint64_t stepCount() const { return steps_; }
   // Cell searches (rebuilds of the candidate list) and refreshes of the force list from it.
@@ -238,6 +251,17 @@ class System {
   CellGrid gridOfPositions() const;
   // At the scheduled checks, a sort when the order has worn (kOrderCheckInterval).
   void keepCellOrder();
+  // Whether the next kWaveSteps steps may run as a wave, before and after
+  // the lists are brought up to date.
+  bool waveMayStart() const;
+  bool waveListsHold() const;
+  // The largest squared displacement since the refresh the lists allow a
+  // particle in a wave (m^2).
+  double waveAllowance2() const;
+  void stepWave();
+  // The lists updated in a wave with the walls of its front (step_wave.h);
+  // returns the new allowance.
+  double updateListsInWave(std::vector<Wall>& walls_of_front);
   void refreshForceList();
   void reduceWallForces();
   double maxRadius() const;
@@ -278,6 +302,8 @@ class System {
   FusedLoop fused_loop_;
   std::vector<WallTotals> wall_sums_;                // reduceWallForces' running sums (not state: rewritten each step)
   StepSchedule schedule_ = StepSchedule::Automatic;  // a choice of schedule, not state: same bits either way
+  WaveSchedule wave_schedule_ = WaveSchedule::Automatic;  // likewise
+  std::uint64_t waves_ = 0, updates_in_waves_ = 0;        // not state: see waveCount
   // First way: the whole team (not state: same bits either way).
   TimedChoice team_choice_{{kTeamChoicePeriod, kTeamChoiceFirstTrial, kTeamChoiceMargin}};
   std::uint64_t steps_alone_ = 0;  // not state: see stepsOnOneThread

@@ -40,8 +40,10 @@ static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save 
 // WallContactList::chunk_totals and chunk_touched, rewritten by every pass before they are read;
 // nor displacement_known_, step_travel_, watch_ and displacement_measures_:
 // when the step measures the displacement changes no bit (displacement_watch.h);
-// nor team_choice_ and steps_alone_: the team a step runs on changes no bit.)
-static_assert(sizeof(System) == 2056,
+// nor team_choice_ and steps_alone_: the team a step runs on changes no bit;
+// nor wave_schedule_, waves_ and updates_in_waves_: a wave gives the bits of its
+// steps one at a time (step_wave.h).)
+static_assert(sizeof(System) == 2072,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 

@@ -28,7 +28,7 @@ BenchResult runBench(const std::string& packing_path, std::uint64_t steps, int t
   system.updateNeighbours();
   const std::uint64_t rebuilds_before = system.rebuildCount(), refreshes_before = system.refreshCount();
   const auto t0 = std::chrono::steady_clock::now();
-  for (std::uint64_t s = 0; s < steps; ++s) system.step();
+  system.run(steps);  // in waves where System::run may (step_wave.h): the same bits
   const auto t1 = std::chrono::steady_clock::now();
   r.loop_s = std::chrono::duration<double>(t1 - t0).count();
   r.rebuilds = system.rebuildCount() - rebuilds_before;

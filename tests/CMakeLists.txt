@@ -13,6 +13,7 @@ add_executable(core_tests
   test_pair_refresh.cpp
   test_particles.cpp
   test_slot_sums.cpp
+  test_step_wave.cpp
   test_walls.cpp)
 target_link_libraries(core_tests PRIVATE dem_core GTest::gtest_main)
 
