@@ -30,6 +30,7 @@
 #include <algorithm>
 #include <cstdint>
 #include <span>
+#include <stdexcept>
 #include <vector>
 
 #include "pair_forces.h"
@@ -81,6 +82,24 @@ struct WaveOutcome {
   int updates = 0;
 };
 
+// The pairs that carry a force and that a front has computed but not yet
+// gathered in full: the first member's block behind the front, the second's
+// not (fronts[f] is front f's next block).
+inline std::size_t pendingPairs(const PairList& pairs, const std::vector<std::size_t>& fronts) {
+  std::size_t count = 0;
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    if (!pairs.carriesForce(k)) continue;
+    const std::size_t first = static_cast<std::size_t>(pairs.first[k]) / kBlockSize;
+    const std::size_t second = static_cast<std::size_t>(pairs.second[k]) / kBlockSize;
+    for (const std::size_t next : fronts)
+      if (first < next && second >= next) {
+        ++count;
+        break;
+      }
+  }
+  return count;
+}
+
 // One wave of walls_at.size() steps; walls_at[k] are the walls at step t + k.
 // `allowed2` (m^2) is the largest squared displacement since the refresh the
 // lists allow; update(k) updates the lists with the walls of front k and
@@ -117,7 +136,16 @@ WaveOutcome stepWave(const Law& law, const MotionParams& motion, const std::vect
       const double worst = *std::max_element(before.begin() + static_cast<std::ptrdiff_t>(b),
                                              before.begin() + static_cast<std::ptrdiff_t>(reach[b]) + 1);
       if (worst > allowed2) {
+        // An update keeps every pair that carries a force while its members
+        // are within the skin (pair_list.h); one lost, its second member
+        // would never gather it.
+        const std::size_t pending = pendingPairs(parts.pairs, next);
         allowed2 = update(k);
+        if (pendingPairs(parts.pairs, next) < pending)
+          throw std::runtime_error(
+              "a particle moved farther than the neighbour skin within a wave of steps, away from a contact "
+              "whose force a partner had yet to take: the time step is too large for the skin (run with a "
+              "smaller time step or a larger skin, or one step at a time: System::WaveSchedule::Never)");
         outcome.last_update_front = k, ++outcome.updates;
         // Every position is where the updated lists were built.
         for (auto& front : moved2) std::fill(front.begin(), front.end(), 0.0);

@@ -210,8 +210,11 @@ void System::keepCellOrder() {
 
 void System::rebuild(CellGrid grid, bool sort) {
   const std::size_t n = particles_.size();
-  spellOutIndexAtBuild();
-  AlignedVector<std::int32_t> new_to_old(index_at_build_);
+  // Empty while every particle is where the last build put it: the lists are
+  // then built in the same order (pair_list.h keeps what carries a force).
+  const bool same_order = index_at_build_.empty() && !sort;
+  AlignedVector<std::int32_t> new_to_old;
+  if (!same_order) spellOutIndexAtBuild(), new_to_old = index_at_build_;
   if (sort) {
     const auto order = grid.sortedOrder();
     particles_.permute(order);
@@ -354,8 +357,11 @@ void System::run(std::uint64_t steps) {
 
 bool System::waveMayStart() const {
   if (wave_schedule_ == WaveSchedule::Never || particles_.size() == 0) return false;
+  // Automatic: where the fronts can overlap (in cell order their reach is
+  // about a layer of cells; unsorted, about the whole system).
   if (wave_schedule_ == WaveSchedule::Automatic &&
-      (particles_.size() < kWavesFromParticles || omp_get_max_threads() != 1 || omp_in_parallel()))
+      (particles_.size() < kWavesFromParticles || omp_get_max_threads() != 1 || omp_in_parallel() ||
+       !params_.sort_by_cell))
     return false;
   if (!(motion_.dt > 0.0) || auto_dt_safety_ > 0.0 || rebuild_requested_) return false;
   // No order check after the wave's first step (keepCellOrder runs before it).
@@ -398,32 +404,32 @@ void System::stepWave() {
     for (Wall& w : walls_at[k])
       for (std::size_t j = 0; j < k; ++j) w.advance(motion_.dt);
   const WaveParts parts{particles_, pairs_, candidates_, wall_contacts_, built_at_};
-  bool searched_in_wave = false;
+  int last_search_front = -1;
   const WaveOutcome outcome = std::visit(
       [&](const auto& law) {
         return dem::stepWave(law, motion_, walls_at, parts, waveAllowance2(), [&](int front) {
           const std::uint64_t searches = rebuilds_;
           const double allowance = updateListsInWave(walls_at[static_cast<std::size_t>(front)]);
-          searched_in_wave = searched_in_wave || rebuilds_ != searches;
+          if (rebuilds_ != searches) last_search_front = front, ++searches_in_waves_;
           return allowance;
         });
       },
       law_);
   step_travel_ = std::sqrt(outcome.last_step.step2);
-  max_displacement2_ = outcome.last_step.since_refresh2;
+  max_displacement2_ = outcome.last_step.since_refresh2;  // measured by the last front
   displacement_known_ = DisplacementKnown::Measured;
+  ++displacement_measures_;
   reduceWallForces();
   for (int k = 0; k < kWaveSteps; ++k) {
     for (Wall& w : walls_) w.advance(motion_.dt);
     time_ += motion_.dt;
   }
-  // The walls' travel since the lists' last update, made at front k's walls.
-  if (outcome.last_update_front >= 0) {
-    const double steps_since = kWaveSteps - outcome.last_update_front;
-    for (Wall& w : walls_) {
-      w.travel_since_refresh = steps_since * w.stepTravel(motion_.dt);
-      if (searched_in_wave) w.travel_since_build = w.travel_since_refresh;
-    }
+  // The walls' travel since the lists' last refresh and search in the wave,
+  // made with the walls of their fronts.
+  for (Wall& w : walls_) {
+    const double step_travel = w.stepTravel(motion_.dt);
+    if (outcome.last_update_front >= 0) w.travel_since_refresh = (kWaveSteps - outcome.last_update_front) * step_travel;
+    if (last_search_front >= 0) w.travel_since_build = (kWaveSteps - last_search_front) * step_travel;
   }
   steps_ += kWaveSteps;
   ++waves_;
@@ -434,13 +440,15 @@ void System::stepWave() {
 // and then in their present order (a sort would give other bits than the
 // steps one at a time).
 double System::updateListsInWave(std::vector<Wall>& walls_of_front) {
-  const auto carrying = [this] {
-    std::size_t count = 0;
-    for (std::size_t k = 0; k < pairs_.size(); ++k) count += pairs_.carriesForce(k) ? 1 : 0;
-    return count;
+  // The lists are built against the walls of the front's step; the swap is
+  // undone however the update ends.
+  struct Swapped {
+    std::vector<Wall>& a;
+    std::vector<Wall>& b;
+    ~Swapped() { a.swap(b); }
   };
-  const std::size_t carrying_before = carrying();
   walls_.swap(walls_of_front);
+  const Swapped undo{walls_, walls_of_front};
   max_displacement2_ = measureDisplacement2();
   displacement_known_ = DisplacementKnown::Measured;
   ++displacement_measures_;
@@ -449,15 +457,6 @@ double System::updateListsInWave(std::vector<Wall>& walls_of_front) {
   } else {
     refreshForceList();
   }
-  walls_.swap(walls_of_front);
-  // A pair that carries a force is kept by either update while its members
-  // stay within the skin (pair_list.h); one lost would leave a particle
-  // still to gather it without its force.
-  if (carrying() < carrying_before)
-    throw std::runtime_error(
-        "a particle moved farther than the neighbour skin (" + std::to_string(params_.skin) +
-        " m) within a wave of steps: the time step is too large for the skin; run one step at a time "
-        "(System::WaveSchedule::Never) or with a larger skin");
   return waveAllowance2();
 }
 

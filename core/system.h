@@ -190,10 +190,13 @@ class System {
   static constexpr std::size_t kWavesFromParticles = 131072;
   void setWaveSchedule(WaveSchedule schedule) { wave_schedule_ = schedule; }
   void run(std::uint64_t steps);
-  // Waves run so far, and the lists' updates within them (not state: counts
-  // for tests and benchmarks).
+  // Waves run so far, the lists' updates within them, and the cell searches
+  // among those (not state: counts for tests and benchmarks). A wave that
+  // throws (step_wave.h) leaves the particles at the steps their fronts had
+  // reached: the system is then fit for nothing but its error message.
   std::uint64_t waveCount() const { return waves_; }
   std::uint64_t updatesInWaves() const { return updates_in_waves_; }
+  std::uint64_t searchesInWaves() const { return searches_in_waves_; }
   double time() const { return time_; }
   std::uint64_t stepCount() const { return steps_; }
   // Cell searches (rebuilds of the candidate list) and refreshes of the force list from it.
@@ -302,8 +305,8 @@ class System {
   FusedLoop fused_loop_;
   std::vector<WallTotals> wall_sums_;                // reduceWallForces' running sums (not state: rewritten each step)
   StepSchedule schedule_ = StepSchedule::Automatic;  // a choice of schedule, not state: same bits either way
-  WaveSchedule wave_schedule_ = WaveSchedule::Automatic;  // likewise
-  std::uint64_t waves_ = 0, updates_in_waves_ = 0;        // not state: see waveCount
+  WaveSchedule wave_schedule_ = WaveSchedule::Automatic;                    // likewise
+  std::uint64_t waves_ = 0, updates_in_waves_ = 0, searches_in_waves_ = 0;  // not state: see waveCount
   // First way: the whole team (not state: same bits either way).
   TimedChoice team_choice_{{kTeamChoicePeriod, kTeamChoiceFirstTrial, kTeamChoiceMargin}};
   std::uint64_t steps_alone_ = 0;  // not state: see stepsOnOneThread

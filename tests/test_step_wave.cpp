@@ -4,9 +4,12 @@
 #include <omp.h>
 
 #include <cstring>
+#include <sstream>
 #include <string>
 #include <vector>
 
+#include "state_stream.h"
+#include "system_state.h"
 #include "test_support.h"
 
 using namespace dem;
@@ -47,28 +50,45 @@ TEST(StepWave, GivesTheBitsOfTheStepsOneAtATime) {
   EXPECT_EQ(one.waveCount(), 0u);
   EXPECT_GT(waves.waveCount(), 900u);
   EXPECT_GT(waves.updatesInWaves(), 10u) << "the gas should update its lists inside waves";
+  EXPECT_GT(waves.searchesInWaves(), 0u) << "and search for candidates inside some";
   EXPECT_TRUE(sameBits(particleColumns(one), particleColumns(waves)));
   EXPECT_EQ(one.stepCount(), waves.stepCount());
   EXPECT_EQ(one.time(), waves.time());
   for (std::size_t w = 0; w < one.walls().size(); ++w) {
     EXPECT_EQ(one.walls()[w].origin, waves.walls()[w].origin) << one.walls()[w].name;
-    EXPECT_EQ(one.walls()[w].force, waves.walls()[w].force) << one.walls()[w].name;
+    EXPECT_EQ(std::memcmp(one.walls()[w].force.data(), waves.walls()[w].force.data(), 3 * sizeof(double)), 0)
+        << one.walls()[w].name;
   }
 }
 
-// The lists a wave leaves hold for the steps after it one at a time, and
-// the checkpointed state is the same: a run that alternates gives the bits.
+// The lists a wave leaves hold for the steps after it one at a time, and a
+// checkpoint written after a wave resumes to the same bits: a run that
+// alternates, and is saved and loaded halfway, gives the bits.
 TEST(StepWave, WavesAndSingleStepsMixFreely) {
   System one = gasInABox(System::WaveSchedule::Never);
   System mixed = gasInABox(System::WaveSchedule::Always);
   one.run(1200);
-  for (int k = 0; k < 100; ++k) {
-    mixed.run(7);  // two waves and a step
-    mixed.step();
-    mixed.run(4);
-  }
+  const auto alternate = [](System& s) {
+    for (int k = 0; k < 50; ++k) {
+      s.run(7);  // two waves and a step
+      s.step();
+      s.run(4);
+    }
+  };
+  alternate(mixed);
   EXPECT_GT(mixed.waveCount(), 0u);
-  EXPECT_TRUE(sameBits(particleColumns(one), particleColumns(mixed)));
+  std::ostringstream saved;
+  StateWriter writer(saved);
+  saveSystemState(mixed, writer);
+  writer.finish();
+  System resumed = gasInABox(System::WaveSchedule::Always);
+  std::istringstream in(saved.str());
+  StateReader reader(in, saved.str().size());
+  loadSystemState(resumed, reader);
+  reader.finish();
+  alternate(resumed);
+  EXPECT_GT(resumed.waveCount(), 0u);
+  EXPECT_TRUE(sameBits(particleColumns(one), particleColumns(resumed)));
 }
 
 // From kWavesFromParticles on a team of one, waves by default; on two
@@ -110,26 +130,77 @@ TEST(StepWave, AnAutomaticStepOrAFastWallRunsOneStepAtATime) {
 }
 
 // A particle that leaves a touching partner farther behind than the skin
-// in one step would take the pair's force out of the lists while the
-// partner has yet to gather it: the wave says so instead.
+// in one step takes the pair out of the lists while the partner has yet to
+// gather its force: the wave says so. The particles in their own order
+// (no sort): c in block 0, a candidate of i in block 1, which touches j in
+// block 2; the rest far apart. Front 0 computes the pair (i, j) and moves i
+// ten skins away; front 1's check of block 0 sees it and the lists are
+// searched while front 0 has yet to move j.
 TEST(StepWave, AParticleFasterThanTheSkinIsAnError) {
   SystemParams sp;
   sp.skin = 2e-6;
+  sp.sort_by_cell = false;
   System s(linearSpringLaw(sandLaw()), sp);
-  NewParticle a, b;
-  a.radius = b.radius = 1e-4;
-  a.density = b.density = kDensity;
-  a.position = Eigen::Vector3d(0.0, 0.0, 0.0);
-  b.position = Eigen::Vector3d(1.99e-4, 0.0, 0.0);
-  b.velocity = Eigen::Vector3d(100.0, 0.0, 0.0);  // 10 um a step, five skins
-  s.addParticle(a);
-  s.addParticle(b);
+  const double r = 1e-4;
+  const auto add = [&](const Eigen::Vector3d& at) {
+    NewParticle p;
+    p.radius = r;
+    p.density = kDensity;
+    p.position = at;
+    s.addParticle(p);
+  };
+  std::size_t far = 0;
+  const auto addFar = [&] { add(Eigen::Vector3d(0.01 + 1e-3 * static_cast<double>(far++), 0.01, 0.01)); };
+  add(Eigen::Vector3d(0.0, 2.0 * r + 1e-6, 0.0));  // c
+  while (s.particles().size() < 512) addFar();
+  add(Eigen::Vector3d(0.0, 0.0, 0.0));  // i
+  while (s.particles().size() < 1024) addFar();
+  add(Eigen::Vector3d(-1.99 * r, 0.0, 0.0));  // j, touching i
   s.setTimeStep(1e-7);
   s.setWaveSchedule(System::WaveSchedule::Always);
+  s.step();                           // the lists built
+  s.particles().vel(0)[512] = 100.0;  // i: 10 um a step, five skins
   try {
     s.run(3);
     FAIL() << "the wave should refuse";
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("farther than the neighbour skin"), std::string::npos) << e.what();
   }
+}
+
+// The same with i moving less than the skin, the pair's force still to be
+// gathered when the lists are searched: it stays, and the bits are those of
+// the steps one at a time.
+TEST(StepWave, ASearchInAWaveKeepsAContactStillToBeGathered) {
+  const auto pair = [](System::WaveSchedule schedule) {
+    SystemParams sp;
+    sp.skin = 2e-6;
+    sp.sort_by_cell = false;
+    System s(linearSpringLaw(sandLaw()), sp);
+    const double r = 1e-4;
+    const auto add = [&](const Eigen::Vector3d& at) {
+      NewParticle p;
+      p.radius = r;
+      p.density = kDensity;
+      p.position = at;
+      s.addParticle(p);
+    };
+    std::size_t far = 0;
+    const auto addFar = [&] { add(Eigen::Vector3d(0.01 + 1e-3 * static_cast<double>(far++), 0.01, 0.01)); };
+    add(Eigen::Vector3d(0.0, 2.0 * r + 1e-6, 0.0));
+    while (s.particles().size() < 512) addFar();
+    add(Eigen::Vector3d(0.0, 0.0, 0.0));
+    while (s.particles().size() < 1024) addFar();
+    add(Eigen::Vector3d(-1.99 * r, 0.0, 0.0));
+    s.setTimeStep(1e-7);
+    s.setWaveSchedule(schedule);
+    s.step();
+    s.particles().vel(0)[512] = 12.0;  // 1.2 um a step: past half the skin, within the skin
+    s.run(3);
+    return s;
+  };
+  const System one = pair(System::WaveSchedule::Never), wave = pair(System::WaveSchedule::Always);
+  EXPECT_EQ(wave.waveCount(), 1u);
+  EXPECT_GE(wave.searchesInWaves(), 1u);
+  EXPECT_TRUE(sameBits(particleColumns(one), particleColumns(wave)));
 }
