@@ -28,6 +28,7 @@
 #pragma once
 
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <stdexcept>
@@ -73,13 +74,24 @@ struct WaveParts {
   const BuildPositions& built_at;
 };
 
-// What a wave found: how far the particles moved in its last step and since
-// the last refresh (PassDisplacement, both measured), the last front that
-// updated the lists (-1: none) and how many updates there were.
+// What a wave found: the largest squared distance a particle moved in its
+// last step (m^2), a bound of the largest squared displacement since the
+// lists' last update (m^2, rounded up), the last front that updated the
+// lists (-1: none) and how many updates there were.
 struct WaveOutcome {
-  PassDisplacement last_step;
+  double last_step2 = 0.0;
+  double displacement_bound2 = 0.0;
   int last_update_front = -1;
   int updates = 0;
+};
+
+// How far the particles may have moved since the refresh when the wave
+// starts: a bound or a measure (m), and the offsets' rounding (m) that a
+// bound takes on once when it starts from a measure (displacement_watch.h).
+struct WaveStart {
+  double bound = 0.0;
+  bool from_measure = true;
+  double slack = 0.0;
 };
 
 // The pairs that carry a force and that a front has computed but not yet
@@ -101,22 +113,30 @@ inline std::size_t pendingPairs(const PairList& pairs, const std::vector<std::si
 }
 
 // One wave of walls_at.size() steps; walls_at[k] are the walls at step t + k.
-// `allowed2` (m^2) is the largest squared displacement since the refresh the
-// lists allow; update(k) updates the lists with the walls of front k and
-// returns the new allowance.
+// `reach` is waveReach of the candidates (kept between waves; found again
+// after a search in the wave). `allowed2` (m^2) is the largest squared
+// displacement since the refresh the lists allow; update(k) updates the
+// lists with the walls of front k and returns the new allowance.
+//
+// Each block keeps a bound of its particles' displacement since the refresh,
+// as the step does for all (displacement_watch.h): each move adds the
+// largest distance a particle of the block moved, which the pass has in
+// registers. Reading the build positions at every front instead cost the
+// wave at 1M spheres about a tenth. A bound over the allowance is measured
+// for its block before it decides anything, so every update falls where the
+// measures put it.
 template <class Law, class Update>
 WaveOutcome stepWave(const Law& law, const MotionParams& motion, const std::vector<std::vector<Wall>>& walls_at,
-                     WaveParts parts, double allowed2, Update&& update) {
+                     WaveParts parts, std::vector<std::size_t>& reach, WaveStart start, double allowed2,
+                     Update&& update) {
   const int fronts = static_cast<int>(walls_at.size());
   const std::size_t n = parts.particles.size();
   const std::size_t blocks = (n + kBlockSize - 1) / kBlockSize;
   parts.wall_contacts.prepareChunkTotals(chunkCount(n), walls_at.front().size());
-  std::vector<std::size_t> reach = waveReach(parts.candidates, n);
   auto pv = detail::pairKernelView<Law::kHistorySize>(parts.particles, parts.pairs);
-  auto v = detail::particleKernelView(parts.pairs, parts.built_at, parts.particles, true);
-  // [front][block]: the largest squared displacement since the refresh the
-  // front measured as it moved the block.
-  std::vector<std::vector<double>> moved2(static_cast<std::size_t>(fronts), std::vector<double>(blocks, 0.0));
+  auto v = detail::particleKernelView(parts.pairs, parts.built_at, parts.particles, false);
+  std::vector<double> bound(blocks, start.bound);                      // [block] m
+  std::vector<char> from_measure(blocks, start.from_measure);          // [block]: the next move adds the slack
   std::vector<std::size_t> next(static_cast<std::size_t>(fronts), 0);  // [front]: its next block
   WaveOutcome outcome;
   const auto frontAt = [&](int k) -> std::size_t& { return next[static_cast<std::size_t>(k)]; };
@@ -129,32 +149,42 @@ WaveOutcome stepWave(const Law& law, const MotionParams& motion, const std::vect
     }
     return frontAt(0) < blocks ? 0 : -1;
   };
+  // Whether the particles within block b's reach may have moved too far for
+  // the lists: each bound over the allowance measured first.
+  const auto tooFar = [&](std::size_t b) {
+    bool far = false;
+    for (std::size_t c = b; c <= reach[b]; ++c) {
+      if (bound[c] * bound[c] <= allowed2) continue;
+      double measured2 = 0.0;
+      for (std::size_t i = c * kBlockSize; i < std::min(n, (c + 1) * kBlockSize); ++i)
+        measured2 = std::max(measured2, detail::displacementSinceRefresh2(v, i));
+      bound[c] = std::sqrt(measured2), from_measure[c] = true;
+      far = far || measured2 > allowed2;
+    }
+    return far;
+  };
   for (int k = frontToMove(); k >= 0; k = frontToMove()) {
     const std::size_t b = frontAt(k);
-    if (k > 0) {
-      const auto& before = moved2[static_cast<std::size_t>(k - 1)];
-      const double worst = *std::max_element(before.begin() + static_cast<std::ptrdiff_t>(b),
-                                             before.begin() + static_cast<std::ptrdiff_t>(reach[b]) + 1);
-      if (worst > allowed2) {
-        // An update keeps every pair that carries a force while its members
-        // are within the skin (pair_list.h); one lost, its second member
-        // would never gather it.
-        const std::size_t pending = pendingPairs(parts.pairs, next);
-        allowed2 = update(k);
-        if (pendingPairs(parts.pairs, next) < pending)
-          throw std::runtime_error(
-              "a particle moved farther than the neighbour skin within a wave of steps, away from a contact "
-              "whose force a partner had yet to take: the time step is too large for the skin (run with a "
-              "smaller time step or a larger skin, or one step at a time: System::WaveSchedule::Never)");
-        outcome.last_update_front = k, ++outcome.updates;
-        // Every position is where the updated lists were built.
-        for (auto& front : moved2) std::fill(front.begin(), front.end(), 0.0);
-        reach = waveReach(parts.candidates, n);
-        pv = detail::pairKernelView<Law::kHistorySize>(parts.particles, parts.pairs);
-        v = detail::particleKernelView(parts.pairs, parts.built_at, parts.particles, true);
-        parts.wall_contacts.prepareChunkTotals(chunkCount(n), walls_at.front().size());
-        continue;  // the reach may have grown: choose again
-      }
+    if (k > 0 && tooFar(b)) {
+      // An update keeps every pair that carries a force while its members
+      // are within the skin (pair_list.h); one lost, its second member
+      // would never gather it.
+      const std::size_t pending = pendingPairs(parts.pairs, next);
+      allowed2 = update(k);
+      if (pendingPairs(parts.pairs, next) < pending)
+        throw std::runtime_error(
+            "a particle moved farther than the neighbour skin within a wave of steps, away from a contact "
+            "whose force a partner had yet to take: the time step is too large for the skin (run with a "
+            "smaller time step or a larger skin, or one step at a time: System::WaveSchedule::Never)");
+      outcome.last_update_front = k, ++outcome.updates;
+      // Every position is where the updated lists were built.
+      std::fill(bound.begin(), bound.end(), 0.0);
+      std::fill(from_measure.begin(), from_measure.end(), 1);
+      reach = waveReach(parts.candidates, n);
+      pv = detail::pairKernelView<Law::kHistorySize>(parts.particles, parts.pairs);
+      v = detail::particleKernelView(parts.pairs, parts.built_at, parts.particles, false);
+      parts.wall_contacts.prepareChunkTotals(chunkCount(n), walls_at.front().size());
+      continue;  // the reach may have grown: choose again
     }
     const std::size_t begin = b * kBlockSize, end = std::min(n, begin + kBlockSize);
     const std::int32_t* row = parts.pairs.row_start.data();
@@ -162,13 +192,14 @@ WaveOutcome stepWave(const Law& law, const MotionParams& motion, const std::vect
       detail::pairBlock(law, pv, motion.dt, static_cast<std::size_t>(row[begin]), static_cast<std::size_t>(row[end]));
     const PassDisplacement d =
         detail::particleBlock(law, motion, walls_at[static_cast<std::size_t>(k)], parts.wall_contacts, v, begin, end);
-    moved2[static_cast<std::size_t>(k)][b] = d.since_refresh2;
-    if (k + 1 == fronts) outcome.last_step.step2 = std::max(outcome.last_step.step2, d.step2);
+    bound[b] = boundAfterStep(bound[b], d.step2, from_measure[b] ? start.slack : 0.0), from_measure[b] = false;
+    if (k + 1 == fronts) outcome.last_step2 = std::max(outcome.last_step2, d.step2);
     ++frontAt(k);
   }
-  // Measured from the last update's positions where that came after the move.
-  const auto& last = moved2.back();
-  outcome.last_step.since_refresh2 = last.empty() ? 0.0 : *std::max_element(last.begin(), last.end());
+  double largest = 0.0;
+  for (const double d : bound) largest = std::max(largest, d);
+  // Squared and rounded up, so that its root is never below the bound.
+  outcome.displacement_bound2 = largest * largest * (1.0 + 0x1p-50);
   return outcome;
 }
 

@@ -404,10 +404,19 @@ void System::stepWave() {
     for (Wall& w : walls_at[k])
       for (std::size_t j = 0; j < k; ++j) w.advance(motion_.dt);
   const WaveParts parts{particles_, pairs_, candidates_, wall_contacts_, built_at_};
+  // The fronts' reach, kept while the force list stays (and so the
+  // candidates: a loaded or refreshed list has a new serial).
+  const std::size_t blocks = (particles_.size() + kBlockSize - 1) / kBlockSize;
+  if (wave_reach_list_ != pairs_.serial || wave_reach_.size() != blocks)
+    wave_reach_ = waveReach(candidates_, particles_.size());
+  WaveStart start;
+  start.bound = std::sqrt(max_displacement2_);
+  start.from_measure = displacement_known_ != DisplacementKnown::Bound;
+  start.slack = BuildPositions::kOffsetRounding * params_.skin;
   int last_search_front = -1;
   const WaveOutcome outcome = std::visit(
       [&](const auto& law) {
-        return dem::stepWave(law, motion_, walls_at, parts, waveAllowance2(), [&](int front) {
+        return dem::stepWave(law, motion_, walls_at, parts, wave_reach_, start, waveAllowance2(), [&](int front) {
           const std::uint64_t searches = rebuilds_;
           const double allowance = updateListsInWave(walls_at[static_cast<std::size_t>(front)]);
           if (rebuilds_ != searches) last_search_front = front, ++searches_in_waves_;
@@ -415,10 +424,10 @@ void System::stepWave() {
         });
       },
       law_);
-  step_travel_ = std::sqrt(outcome.last_step.step2);
-  max_displacement2_ = outcome.last_step.since_refresh2;  // measured by the last front
-  displacement_known_ = DisplacementKnown::Measured;
-  ++displacement_measures_;
+  wave_reach_list_ = pairs_.serial;
+  step_travel_ = std::sqrt(outcome.last_step2);
+  max_displacement2_ = outcome.displacement_bound2;
+  displacement_known_ = DisplacementKnown::Bound;
   reduceWallForces();
   for (int k = 0; k < kWaveSteps; ++k) {
     for (Wall& w : walls_) w.advance(motion_.dt);

@@ -307,6 +307,10 @@ class System {
   StepSchedule schedule_ = StepSchedule::Automatic;  // a choice of schedule, not state: same bits either way
   WaveSchedule wave_schedule_ = WaveSchedule::Automatic;                    // likewise
   std::uint64_t waves_ = 0, updates_in_waves_ = 0, searches_in_waves_ = 0;  // not state: see waveCount
+  // The waves' reach of the candidates (waveReach), found for the force list
+  // of this PairList::serial (not state: found again after a load).
+  std::vector<std::size_t> wave_reach_;
+  std::uint64_t wave_reach_list_ = 0;
   // First way: the whole team (not state: same bits either way).
   TimedChoice team_choice_{{kTeamChoicePeriod, kTeamChoiceFirstTrial, kTeamChoiceMargin}};
   std::uint64_t steps_alone_ = 0;  // not state: see stepsOnOneThread

@@ -41,9 +41,10 @@ static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save 
 // nor displacement_known_, step_travel_, watch_ and displacement_measures_:
 // when the step measures the displacement changes no bit (displacement_watch.h);
 // nor team_choice_ and steps_alone_: the team a step runs on changes no bit;
-// nor wave_schedule_, waves_, updates_in_waves_ and searches_in_waves_: a wave gives the bits of its
+// nor wave_schedule_, waves_, updates_in_waves_, searches_in_waves_, wave_reach_ and
+// wave_reach_list_ (found again for a loaded list, which has a new serial): a wave gives the bits of its
 // steps one at a time (step_wave.h).)
-static_assert(sizeof(System) == 2080,
+static_assert(sizeof(System) == 2112,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 
