@@ -4,7 +4,7 @@
 // fused from kFusedStepFromParticles on, and on one thread at every size);
 // sweep_two_passes and sweep_fused force one schedule at every size, to show
 // what fusing saves where; sweep_run runs the steps as System::run does, in
-// waves where it may.
+// the layered order, in waves where it may.
 #include <algorithm>
 #include <string>
 
@@ -30,11 +30,14 @@ void sweepBenchmark(benchmark::State& state, std::int64_t target, std::int64_t t
       static_cast<double>(system.stepsOnOneThread() - alone_before) / static_cast<double>(state.iterations());
 }
 
-// Steps as System::run takes them: from kWavesFromParticles on a team of
-// one, kWaveSteps at a time in one sweep (step_wave.h); an iteration is a wave.
+// Steps as System::run takes them in the layered order
+// (SystemParams::layered_cells): from kWavesFromParticles on a team of one,
+// kWaveSteps at a time in one sweep (step_wave.h); an iteration is a wave.
 void sweepRunBenchmark(benchmark::State& state, std::int64_t target, std::int64_t threads) {
   useThreads(threads);
   System system = warmedUpSystem(sweepPacking(target), 0);
+  system.setLayeredCells(true);
+  system.updateNeighbours();  // the sort, before the timed loop
   const std::uint64_t waves_before = system.waveCount();
   const double loop_s = timedLoop(state, [&] { system.run(kWaveSteps); });
   setParticleCounters(state, system.particles().size(), loop_s, kWaveSteps);

@@ -190,14 +190,10 @@ void System::recordTravel(const PassDisplacement& d, bool measured) {
 }
 
 // The grid serves one search only: between searches its memory is free.
-// From kWavesFromParticles on, every layer of cells comes in turn (as the
-// middle ones always do), so that a wave's fronts trail each other by about
-// one layer (step_wave.h); on the Morton curve a few pairs join particles
-// half the system apart.
 CellGrid System::gridOfPositions() const {
   CellGrid grid;
   grid.build(particles_.pos(0), particles_.pos(1), particles_.pos(2), particles_.size(),
-             2.0 * maxRadius() + params_.skin, particles_.size() >= kWavesFromParticles);
+             2.0 * maxRadius() + params_.skin, params_.layered_cells);
   return grid;
 }
 
@@ -357,11 +353,12 @@ void System::run(std::uint64_t steps) {
 
 bool System::waveMayStart() const {
   if (wave_schedule_ == WaveSchedule::Never || particles_.size() == 0) return false;
-  // Automatic: where the fronts can overlap (in cell order their reach is
-  // about a layer of cells; unsorted, about the whole system).
+  // Automatic: where the fronts can overlap (in the layered order their
+  // reach is about a layer of cells; on the Morton curve or unsorted, about
+  // the whole system).
   if (wave_schedule_ == WaveSchedule::Automatic &&
       (particles_.size() < kWavesFromParticles || omp_get_max_threads() != 1 || omp_in_parallel() ||
-       !params_.sort_by_cell))
+       !params_.sort_by_cell || !params_.layered_cells))
     return false;
   if (!(motion_.dt > 0.0) || auto_dt_safety_ > 0.0 || rebuild_requested_) return false;
   // No order check after the wave's first step (keepCellOrder runs before it).

@@ -52,6 +52,14 @@ struct SystemParams {
   // Reorder the particles along the cell grid at the first search, after
   // every edit, and when the order has worn (System::kOrderCheckInterval).
   bool sort_by_cell = true;
+  // Number every layer of cells across the longest axis in turn (as the
+  // middle ones always are), not along the Morton curve: an order whose
+  // neighbours lie within about a layer of each other, in which
+  // System::run takes waves of steps (step_wave.h). On a Zen 5 the single
+  // steps of 512k and 1M spheres ran 3-9 % slower in it, and the waves on
+  // one thread 8-24 % faster than single steps in the Morton order
+  // (docs/performance.md, "Waves of steps").
+  bool layered_cells = false;
 };
 
 class StateReader;
@@ -184,11 +192,19 @@ class System {
   // particles on a team of one (beyond the L3, where the fronts after the
   // first find in cache what the first brought in); Always: at any size, on
   // one thread whatever the team (for tests); Never: one step at a time.
-  // A wave needs a fixed time step and walls that move less in a wave than a
-  // quarter of the force list's gap, and does not span an order check.
+  // Automatic waves need the layered order (SystemParams::layered_cells; on
+  // the Morton curve a few pairs join particles half the system apart, and
+  // the fronts could not overlap). A wave needs a fixed time step and walls
+  // that move less in a wave than a quarter of the force list's gap, and
+  // does not span an order check.
   enum class WaveSchedule { Automatic, Always, Never };
   static constexpr std::size_t kWavesFromParticles = 131072;
   void setWaveSchedule(WaveSchedule schedule) { wave_schedule_ = schedule; }
+  // SystemParams::layered_cells; the next step sorts the particles anew.
+  void setLayeredCells(bool layered) {
+    params_.layered_cells = layered;
+    rebuild_requested_ = true;
+  }
   void run(std::uint64_t steps);
   // Waves run so far, the lists' updates within them, and the cell searches
   // among those (not state: counts for tests and benchmarks). A wave that

@@ -12,11 +12,12 @@ namespace dem {
 
 namespace {
 
-constexpr std::uint32_t kSystemStateVersion = 5;  // 2: walls save their stack id; 3: the two-level neighbour lists;
+constexpr std::uint32_t kSystemStateVersion = 6;  // 2: walls save their stack id; 3: the two-level neighbour lists;
                                                   // 4: no force, torque or inertia columns, float refresh
                                                   //    offsets, no candidates.first, index_at_build may be empty;
                                                   // 5: wall candidates, walls' travel since the refresh and
-                                                  //    the least clearance of their candidates left out
+                                                  //    the least clearance of their candidates left out;
+                                                  // 6: params.layered_cells
 // More history columns than any law could have: anything above is damage.
 constexpr std::uint64_t kMaxHistoryColumns = 64;
 
@@ -147,6 +148,7 @@ void transferParams(IO& io, P& p) {
   io("params.local_damping", p.local_damping);
   io("params.gravity", p.gravity);
   io("params.sort_by_cell", p.sort_by_cell);
+  io("params.layered_cells", p.layered_cells);
 }
 
 template <class IO, class M>

@@ -91,28 +91,31 @@ TEST(StepWave, WavesAndSingleStepsMixFreely) {
   EXPECT_TRUE(sameBits(particleColumns(one), particleColumns(resumed)));
 }
 
-// From kWavesFromParticles on a team of one, waves by default; on two
-// threads none, and the same bits.
-TEST(StepWave, ALargeSystemOnOneThreadRunsInWaves) {
+// From kWavesFromParticles in the layered order on a team of one, waves by
+// default; on two threads or in the Morton order none, and the same bits.
+TEST(StepWave, ALargeLayeredSystemOnOneThreadRunsInWaves) {
   const int threads = omp_get_max_threads();
-  const auto large = [] {
+  const auto large = [](bool layered) {
     SystemParams sp;
     sp.skin = 2e-5;
+    sp.layered_cells = layered;
     System s(linearSpringLaw(sandLaw()), sp);
     addSqueezedLattice(s, 51, 1e-4, 0.002, 0.05, 0.5, 3);  // 132,651 spheres
     addBoxWalls(s, latticeSide(51, 1e-4, 0.002), 1e6, 0.475);
     s.setTimeStep(1e-8);
     return s;
   };
-  System on_one = large(), on_two = large();
+  System on_one = large(true), on_two = large(true), morton = large(false);
   ASSERT_GE(on_one.particles().size(), System::kWavesFromParticles);
   omp_set_num_threads(1);
   on_one.run(9);
+  morton.run(9);
   omp_set_num_threads(2);
   on_two.run(9);
   omp_set_num_threads(threads);
   EXPECT_EQ(on_one.waveCount(), 3u);
   EXPECT_EQ(on_two.waveCount(), 0u);
+  EXPECT_EQ(morton.waveCount(), 0u);
   EXPECT_TRUE(sameBits(particleColumns(on_one), particleColumns(on_two)));
 }
 
