@@ -3,8 +3,9 @@
 // `sweep` runs the step as a case would (System::StepSchedule::Automatic:
 // fused from kFusedStepFromParticles on, and on one thread at every size);
 // sweep_two_passes and sweep_fused force one schedule at every size, to show
-// what fusing saves where; sweep_run runs the steps as System::run does, in
-// the layered order, in waves where it may.
+// what fusing saves where; sweep_layered steps in the layered order
+// (SystemParams::layered_cells), and sweep_run runs the steps in it as
+// System::run does, in waves where it may.
 #include <algorithm>
 #include <string>
 
@@ -15,10 +16,15 @@
 namespace dem::bench {
 namespace {
 
-void sweepBenchmark(benchmark::State& state, std::int64_t target, std::int64_t threads, System::StepSchedule schedule) {
+void sweepBenchmark(benchmark::State& state, std::int64_t target, std::int64_t threads, System::StepSchedule schedule,
+                    bool layered) {
   useThreads(threads);
   System system = warmedUpSystem(sweepPacking(target), 0);
   system.setStepSchedule(schedule);
+  if (layered) {
+    system.setLayeredCells(true);
+    system.updateNeighbours();  // the sort, before the timed loop
+  }
   const std::uint64_t alone_before = system.stepsOnOneThread();
   const double loop_s = timedLoop(state, [&] { system.step(); });
   setParticleCounters(state, system.particles().size(), loop_s);
@@ -58,14 +64,21 @@ void registerSweepBenchmarks() {
           ->UseRealTime()
           ->Unit(benchmark::kMillisecond);
   using Schedule = System::StepSchedule;
-  const std::pair<const char*, Schedule> families[] = {
-      {"sweep", Schedule::Automatic}, {"sweep_two_passes", Schedule::TwoPasses}, {"sweep_fused", Schedule::Fused}};
-  for (const auto& [family, schedule] : families)
+  struct Family {
+    const char* name;
+    Schedule schedule;
+    bool layered;  // SystemParams::layered_cells
+  };
+  const Family families[] = {{"sweep", Schedule::Automatic, false},
+                             {"sweep_two_passes", Schedule::TwoPasses, false},
+                             {"sweep_fused", Schedule::Fused, false},
+                             {"sweep_layered", Schedule::Automatic, true}};
+  for (const Family& f : families)
     for (std::int64_t n : kSweepSizes)
       for (std::int64_t threads : {1, 2})
         benchmark::RegisterBenchmark(
-            (std::string(family) + "/N:" + std::to_string(n) + "/omp:" + std::to_string(threads)).c_str(),
-            sweepBenchmark, n, threads, schedule)
+            (std::string(f.name) + "/N:" + std::to_string(n) + "/omp:" + std::to_string(threads)).c_str(),
+            sweepBenchmark, n, threads, f.schedule, f.layered)
             ->Iterations(iterationsFor(static_cast<double>(n), 1.0, 10))
             ->UseRealTime()
             ->Unit(benchmark::kMillisecond);

@@ -62,10 +62,13 @@ inline void prefetchPartnerSlot(const SlotView& v, std::size_t q) {
 // arm of) the slot slot_of(q) to the sum of particle owner_of(q) - begin; a
 // partner slot read where SlotView::partnerResult says. With kPrefetch (partner
 // entries only) it asks for the slot kPartnerPrefetchDistance entries on, below
-// entry `prefetch_before`. Entries of one particle are consecutive.
+// entry `prefetch_before`. Entries of one particle are consecutive. Always
+// inlined (as is its caller's lambda): once system.cpp also held the waves
+// of steps, g++ 12 left the prefetching variant out of line.
 template <bool kPartner, bool kHanded, bool kPrefetch, class SlotOf, class OwnerOf>
-void addSlotsToSums(const SlotView& v, std::size_t from, std::size_t to, SlotOf slot_of, OwnerOf owner_of,
-                    std::size_t begin, BlockSlotSums& out, std::size_t prefetch_before = 0) {
+[[gnu::always_inline]] inline void addSlotsToSums(const SlotView& v, std::size_t from, std::size_t to, SlotOf slot_of,
+                                                  OwnerOf owner_of, std::size_t begin, BlockSlotSums& out,
+                                                  std::size_t prefetch_before = 0) {
   // The second member's force lanes change sign (an exact flip of the sign
   // bit, off the chain of additions); its arm lane does not.
   const RecordMask sign_bits = kPartner ? RecordMask{INT64_MIN, INT64_MIN, INT64_MIN, 0} : RecordMask{};
@@ -102,7 +105,7 @@ void addSlotsToSums(const SlotView& v, std::size_t from, std::size_t to, SlotOf 
       v, at(v.row, begin), at(v.row, end), [](std::size_t q) { return static_cast<std::int32_t>(q); },
       [&v](std::size_t q) { return v.first[q]; }, begin, out);
   // Partner slots: entry q is the slot partner_slot[q], whose second member owns it.
-  const auto partners = [&]<bool kHanded, bool kPrefetch> {
+  const auto partners = [&]<bool kHanded, bool kPrefetch>() __attribute__((always_inline)) {
     detail::addSlotsToSums<true, kHanded, kPrefetch>(
         v, at(v.partner_start, begin), at(v.partner_start, end), [&v](std::size_t q) { return v.partner_slot[q]; },
         [&v](std::size_t q) { return v.second[v.partner_slot[q]]; }, begin, out, partner_entries);
