@@ -41,8 +41,8 @@
 namespace dem {
 
 // Steps in a wave. On a Zen 5 three were fastest at 512k and 1M spheres on
-// one thread (two and four 5-10 % slower at 1M, six slower than none:
-// docs/performance.md, "Waves of steps").
+// one thread in a scratch build (two and four 12 % and 6 % slower at 1M,
+// six slower than none: docs/performance.md, "Waves of steps").
 inline constexpr int kWaveSteps = 3;
 
 // For each block of particles the last block that the candidates of its rows

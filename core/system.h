@@ -56,9 +56,9 @@ struct SystemParams {
   // middle ones always are), not along the Morton curve: an order whose
   // neighbours lie within about a layer of each other, in which
   // System::run takes waves of steps (step_wave.h). On a Zen 5 the single
-  // steps of 512k and 1M spheres ran 3-9 % slower in it, and the waves on
-  // one thread 8-24 % faster than single steps in the Morton order
-  // (docs/performance.md, "Waves of steps").
+  // steps of 512k and 1M spheres ran 4-15 % slower in it on two threads and
+  // 1-3 % on one, and the waves on one thread 2-24 % faster than single
+  // steps on the Morton curve (docs/performance.md, "Waves of steps").
   bool layered_cells = false;
 };
 
