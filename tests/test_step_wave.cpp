@@ -132,14 +132,15 @@ TEST(StepWave, AnAutomaticStepOrAFastWallRunsOneStepAtATime) {
   EXPECT_EQ(fast_lid.stepCount(), 30u);
 }
 
-// A particle that leaves a touching partner farther behind than the skin
-// in one step takes the pair out of the lists while the partner has yet to
-// gather its force: the wave says so. The particles in their own order
-// (no sort): c in block 0, a candidate of i in block 1, which touches j in
-// block 2; the rest far apart. Front 0 computes the pair (i, j) and moves i
-// ten skins away; front 1's check of block 0 sees it and the lists are
+namespace {
+
+// Spheres in their own order (no sort): c in block 0, a candidate of i in
+// block 1, which touches j in block 2; the rest far apart. The lists are
+// built by a first step, then i is sent away from j at `speed` (m/s; 0.1 us
+// a step per m/s, the skin 2 um). In a wave front 0 computes the pair (i, j)
+// and moves i; front 1's check of block 0 sees it, and the lists are
 // searched while front 0 has yet to move j.
-TEST(StepWave, AParticleFasterThanTheSkinIsAnError) {
+System pendingContact(double speed, System::WaveSchedule schedule) {
   SystemParams sp;
   sp.skin = 2e-6;
   sp.sort_by_cell = false;
@@ -160,9 +161,19 @@ TEST(StepWave, AParticleFasterThanTheSkinIsAnError) {
   while (s.particles().size() < 1024) addFar();
   add(Eigen::Vector3d(-1.99 * r, 0.0, 0.0));  // j, touching i
   s.setTimeStep(1e-7);
-  s.setWaveSchedule(System::WaveSchedule::Always);
-  s.step();                           // the lists built
-  s.particles().vel(0)[512] = 100.0;  // i: 10 um a step, five skins
+  s.setWaveSchedule(schedule);
+  s.step();
+  s.particles().vel(0)[512] = speed;
+  return s;
+}
+
+}  // namespace
+
+// A particle that leaves a touching partner farther behind than the skin
+// in one step takes the pair out of the lists while the partner has yet to
+// gather its force: the wave says so.
+TEST(StepWave, AParticleFasterThanTheSkinIsAnError) {
+  System s = pendingContact(100.0, System::WaveSchedule::Always);  // 10 um a step, five skins
   try {
     s.run(3);
     FAIL() << "the wave should refuse";
@@ -176,29 +187,7 @@ TEST(StepWave, AParticleFasterThanTheSkinIsAnError) {
 // the steps one at a time.
 TEST(StepWave, ASearchInAWaveKeepsAContactStillToBeGathered) {
   const auto pair = [](System::WaveSchedule schedule) {
-    SystemParams sp;
-    sp.skin = 2e-6;
-    sp.sort_by_cell = false;
-    System s(linearSpringLaw(sandLaw()), sp);
-    const double r = 1e-4;
-    const auto add = [&](const Eigen::Vector3d& at) {
-      NewParticle p;
-      p.radius = r;
-      p.density = kDensity;
-      p.position = at;
-      s.addParticle(p);
-    };
-    std::size_t far = 0;
-    const auto addFar = [&] { add(Eigen::Vector3d(0.01 + 1e-3 * static_cast<double>(far++), 0.01, 0.01)); };
-    add(Eigen::Vector3d(0.0, 2.0 * r + 1e-6, 0.0));
-    while (s.particles().size() < 512) addFar();
-    add(Eigen::Vector3d(0.0, 0.0, 0.0));
-    while (s.particles().size() < 1024) addFar();
-    add(Eigen::Vector3d(-1.99 * r, 0.0, 0.0));
-    s.setTimeStep(1e-7);
-    s.setWaveSchedule(schedule);
-    s.step();
-    s.particles().vel(0)[512] = 12.0;  // 1.2 um a step: past half the skin, within the skin
+    System s = pendingContact(12.0, schedule);  // 1.2 um a step: past half the skin, within the skin
     s.run(3);
     return s;
   };
