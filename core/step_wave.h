@@ -8,7 +8,7 @@
 //
 // Why it is valid: a pair's first member comes before its second, so front k
 // may compute the rows of block b once front k - 1 has moved every block that
-// block b's candidates reach (WaveReach): the rows then read only positions
+// block b's candidates reach (waveReach): the rows then read only positions
 // of step t + k, and no later row of front k - 1 reads a particle that front
 // k moves. The gathers of front k - 1 read the results of rows that front k
 // has not yet recomputed for the same reason.

@@ -106,8 +106,14 @@ bool System::neighboursStale(double displacement2) const {
   // Less the rounding of the single-precision offsets behind max_displacement2_.
   const double particle_bound = half_skin - BuildPositions::kOffsetRounding * params_.skin;
   if (travel_before_refresh_ + std::sqrt(displacement2) > particle_bound) return true;
+  return wallsPastHalfSkin(0.0);
+}
+
+// `wall_steps`: as if each wall had gone that many steps further at its velocity.
+bool System::wallsPastHalfSkin(double wall_steps) const {
   for (const Wall& w : walls_)
-    if (w.travel_since_build > half_skin) return true;
+    if (w.travel_since_build + (wall_steps > 0.0 ? wall_steps * w.stepTravel(motion_.dt) : 0.0) > 0.5 * params_.skin)
+      return true;
   return false;
 }
 
@@ -382,10 +388,7 @@ double System::waveAllowance2() const {
 // With the lists just brought up to date: that the wall lists hold for
 // every front's walls while no particle moves beyond the allowance.
 bool System::waveListsHold() const {
-  if (forceListStale(waveAllowance2(), kWaveSteps)) return false;
-  for (const Wall& w : walls_)
-    if (w.travel_since_build + kWaveSteps * w.stepTravel(motion_.dt) > 0.5 * params_.skin) return false;
-  return true;
+  return !forceListStale(waveAllowance2(), kWaveSteps) && !wallsPastHalfSkin(kWaveSteps);
 }
 
 void System::stepWave() {

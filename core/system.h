@@ -257,6 +257,7 @@ class System {
   // Whether the lists are stale after a largest displacement of
   // sqrt(displacement2) since the refresh (m^2).
   bool neighboursStale(double displacement2) const;
+  bool wallsPastHalfSkin(double wall_steps) const;
   bool forceListStale(double displacement2, double wall_steps) const;
   bool stepMeasuresDisplacement() const;
   double measureDisplacement2();
