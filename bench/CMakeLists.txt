@@ -6,6 +6,7 @@ add_executable(dem_bench
   bench_machine.cpp
   bench_main.cpp
   bench_passes.cpp
+  bench_size_ratio.cpp
   bench_step.cpp
   bench_support.cpp
   bench_sweep.cpp

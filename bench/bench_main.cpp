@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   dem::bench::registerStepBenchmarks();
   dem::bench::registerPassBenchmarks();
   dem::bench::registerSweepBenchmarks();
+  dem::bench::registerSizeRatioBenchmarks();
   dem::bench::registerApparatusBenchmarks();
   dem::bench::registerMachineBenchmarks();
   benchmark::RunSpecifiedBenchmarks();

@@ -15,6 +15,7 @@ std::int64_t iterationsFor(double particles, double cost_in_steps = 1.0, std::in
 void registerStepBenchmarks();
 void registerPassBenchmarks();
 void registerSweepBenchmarks();
+void registerSizeRatioBenchmarks();
 void registerApparatusBenchmarks();
 void registerMachineBenchmarks();
 
