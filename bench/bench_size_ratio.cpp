@@ -1,15 +1,22 @@
 // The size target's ratio (issue 3: the cost per particle-step at 1M within
-// 15 % of 15k), timed in pairs. Each iteration times one step of a large
-// sweep packing between two runs of steps of the race's 15k packing, each
-// run about half as many particle-steps, and takes the ratio of the two
-// costs per particle-step; `ratio` is the median of those ratios.
+// 15 % of 15k), timed in pairs. Each iteration times a run of steps of the
+// race's 15k packing, one step of a large sweep packing (after an untimed
+// one: a large run's steady state) and another run of 15k steps (after an
+// untimed step: the large one has pushed the small packing out of the
+// caches), each 15k run about half the large step's particle-steps, and
+// takes the ratio of the large step's cost per particle-step to the 15k
+// runs'; `ratio` is the median of those ratios (large over 15k: the target
+// asks for 1.15 or less). An iteration in which either system updated its
+// lists during a timed span is left out (`used` counts the others): the
+// small one runs about seventy times as many steps, and would take nearly
+// all the refreshes.
 //
 // Why in pairs: on these shared VMs the same step's cost drifts by up to a
 // factor of two within minutes (docs/performance.md), far more than the 15 %
 // the target allows, so sizes timed in different benchmarks, seconds or
 // minutes apart, are not comparable; timed within the same tenth of a second
 // they are. Both systems step as `step` and `sweep` do (System::step, the
-// default schedule and order).
+// default schedule and order); the large packing is tiled from the 30k one.
 #include <algorithm>
 #include <chrono>
 #include <string>
@@ -41,30 +48,46 @@ void sizeRatioBenchmark(benchmark::State& state, std::int64_t large, std::int64_
   const double n_small = static_cast<double>(small.particles().size());
   const double n_big = static_cast<double>(big.particles().size());
   const int small_steps = std::max(1, static_cast<int>(n_big / n_small / 2.0));
-  // A step untimed first: the large step has pushed the small packing out
-  // of the caches, which its first step would pay for (about 5 MB, a sizable
-  // share of a 15k step's time).
   const auto smallRun = [&] {
     for (int k = 0; k < small_steps; ++k) small.step();
   };
-  const auto warmSmall = [&] { small.step(); };
+  // The lists' updates so far, of both systems.
+  const auto updates = [&] {
+    return small.refreshCount() + small.rebuildCount() + big.refreshCount() + big.rebuildCount();
+  };
   std::vector<double> ratios, small_ns, big_ns;  // ns per particle-step
+  small.step();
   for (auto _ : state) {
-    warmSmall();
+    const std::uint64_t updates_before = updates();
     const double before = secondsOf(smallRun);
+    std::uint64_t untimed = updates();
+    big.step();
+    untimed = updates() - untimed;
     const double big_s = secondsOf([&] { big.step(); });
-    warmSmall();
+    std::uint64_t warm = updates();
+    small.step();
+    warm = updates() - warm;
     const double after = secondsOf(smallRun);
+    if (updates() - updates_before != untimed + warm) continue;  // a timed span updated the lists
     small_ns.push_back(1e9 * (before + after) / (2.0 * small_steps * n_small));
     big_ns.push_back(1e9 * big_s / n_big);
     ratios.push_back(big_ns.back() / small_ns.back());
   }
+  if (ratios.empty()) {
+    state.SkipWithError("every iteration updated the lists during a timed span");
+    return;
+  }
   state.counters["ratio"] = median(ratios);
   state.counters["ratio_min"] = *std::min_element(ratios.begin(), ratios.end());
   state.counters["ratio_max"] = *std::max_element(ratios.begin(), ratios.end());
+  // Medians each on its own: their quotient is not `ratio`.
   state.counters["ns_15k"] = median(small_ns);
   state.counters["ns_large"] = median(big_ns);
+  state.counters["used"] = static_cast<double>(ratios.size());
   state.counters["particles"] = n_big;
+  // Force-list pairs a particle, of each packing at the end.
+  state.counters["pairs_15k"] = static_cast<double>(small.pairs().size()) / n_small;
+  state.counters["pairs_large"] = static_cast<double>(big.pairs().size()) / n_big;
 }
 
 }  // namespace
