@@ -55,20 +55,24 @@ void sizeRatioBenchmark(benchmark::State& state, std::int64_t large, std::int64_
   const auto updates = [&] {
     return small.refreshCount() + small.rebuildCount() + big.refreshCount() + big.rebuildCount();
   };
+  // Times body(); `clean` turns false if either system updated its lists meanwhile.
+  bool clean = true;
+  const auto timed = [&](auto&& body) {
+    const std::uint64_t before = updates();
+    const double s = secondsOf(body);
+    clean = clean && updates() == before;
+    return s;
+  };
   std::vector<double> ratios, small_ns, big_ns;  // ns per particle-step
-  small.step();
+  small.step();  // untimed, as before each run (an iteration's first follows the last one's run)
   for (auto _ : state) {
-    const std::uint64_t updates_before = updates();
-    const double before = secondsOf(smallRun);
-    std::uint64_t untimed = updates();
+    clean = true;
+    const double before = timed(smallRun);
     big.step();
-    untimed = updates() - untimed;
-    const double big_s = secondsOf([&] { big.step(); });
-    std::uint64_t warm = updates();
+    const double big_s = timed([&] { big.step(); });
     small.step();
-    warm = updates() - warm;
-    const double after = secondsOf(smallRun);
-    if (updates() - updates_before != untimed + warm) continue;  // a timed span updated the lists
+    const double after = timed(smallRun);
+    if (!clean) continue;
     small_ns.push_back(1e9 * (before + after) / (2.0 * small_steps * n_small));
     big_ns.push_back(1e9 * big_s / n_big);
     ratios.push_back(big_ns.back() / small_ns.back());
