@@ -18,7 +18,6 @@
 // they are. Both systems step as `step` and `sweep` do (System::step, the
 // default schedule and order); the large packing is tiled from the 30k one.
 #include <algorithm>
-#include <chrono>
 #include <string>
 #include <vector>
 
@@ -27,13 +26,6 @@
 
 namespace dem::bench {
 namespace {
-
-template <class Body>
-double secondsOf(Body&& body) {
-  const auto t0 = std::chrono::steady_clock::now();
-  body();
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-}
 
 double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());

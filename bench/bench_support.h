@@ -31,14 +31,22 @@ void useThreads(std::int64_t threads);
 // histories are those of a running packing rather than of rest.
 System warmedUpSystem(const Packing& packing, int warmup_steps);
 
+// The wall-clock time body() takes, s.
+template <class Body>
+double secondsOf(Body&& body) {
+  const auto t0 = std::chrono::steady_clock::now();
+  body();
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
 // Runs body() once per benchmark iteration and returns the loop's wall-clock
 // time, s (the same span Google Benchmark times, for counters it cannot
 // express: an inverted rate would print with a unit of seconds).
 template <class Body>
 double timedLoop(benchmark::State& state, Body&& body) {
-  const auto t0 = std::chrono::steady_clock::now();
-  for (auto _ : state) body();
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return secondsOf([&] {
+    for (auto _ : state) body();
+  });
 }
 
 // particles, particle_steps_per_s and ns_per_particle_step over a timed loop
