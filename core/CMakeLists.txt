@@ -1,5 +1,6 @@
 add_library(dem_core
   cell_grid.cpp
+  forwarded_results.cpp
   health.cpp
   measurements.cpp
   pair_list.cpp

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "displacement_watch.h"
+#include "forwarded_results.h"
 #include "handed_results.h"
 #include "parallel.h"
 #include "timed_choice.h"
@@ -26,8 +27,8 @@ inline constexpr int kFusedSplitPeriod = 16;
 // The fused step's loop (fused_step.h): its split of the particle chunks;
 // each thread's runs of rows that reach a later thread's particles, and its
 // handed results (handed_results.h), both kept while the force list and the
-// thread's range stay; each thread's signs that it has found its handed slots
-// and handed over its results this call; how far each thread's particles moved.
+// thread's range stay; the forwarded far results (forwarded_results.h); each thread's signs that it has found its
+// handed slots and handed over its results this call; how far each thread's particles moved.
 struct FusedLoop {
   struct Reaching {
     std::uint64_t list_serial = 0;                          // PairList::serial the runs were found in (0: none)
@@ -52,6 +53,13 @@ struct FusedLoop {
   std::vector<Done> done;                // [thread]: the call whose reaching rows it has computed and handed over
   std::vector<PassDisplacement> travel;  // [thread]
   std::uint64_t calls = 0;
+  // The far results the pair pass forwards to their gather, for the list
+  // they were found in, and where it does: beyond forward_beyond_particles
+  // particles, the slots whose members lie more than forward_distance apart
+  // (forwarded_results.h; a choice of speed, the bits are the same).
+  ForwardedResults forwarded;
+  std::size_t forward_beyond_particles = kForwardFarResultsBeyondParticles;
+  std::size_t forward_distance = kForwardDistance;
 
   void prepare(int threads) {
     const auto count = static_cast<std::size_t>(threads);

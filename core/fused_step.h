@@ -73,6 +73,8 @@ inline void findReachingRows(const std::int32_t* row, const std::int32_t* second
 // 128k level, and 1M 3.5 % slower, its 26k handed results a buffer of 1.25 MB
 // whose lines cost more than reading the slots where they lie.
 inline constexpr std::size_t kHandedResultsUpToParticles = 65536;
+static_assert(kForwardFarResultsBeyondParticles >= kHandedResultsUpToParticles,
+              "by default a step hands results over or forwards them, by its size");
 
 // One step's forces and motion; returns how far the particles moved
 // (PassDisplacement; the displacement since the force list's refresh only
@@ -94,9 +96,18 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
   const int threads = omp_get_max_threads();
   loop.prepare(threads);
   const std::uint64_t call = ++loop.calls;
+  // Far results forwarded beyond a size (forwarded_results.h), found again for each new list.
+  const bool forward = n > loop.forward_beyond_particles;
+  if (!forward) {
+    if (loop.forwarded.list_serial != 0) loop.forwarded.release();
+  } else if (!loop.forwarded.foundFor(pairs.serial, n, loop.forward_distance)) {
+    loop.forwarded.find(pairs, n, loop.forward_distance);
+  }
+  const ForwardedEntries forwarded_entries = loop.forwarded.view();
   // Handed over where the size allows and the last trial found it faster
-  // (FusedLoop::hand_over); the copies are kept while not.
-  const bool may_hand_over = n <= kHandedResultsUpToParticles && threads > 1;
+  // (FusedLoop::hand_over); the copies are kept while not. Both read a
+  // particle's first partner entries from copies: a step does one or the other.
+  const bool may_hand_over = !forward && n <= kHandedResultsUpToParticles && threads > 1;
   const bool hand_over = may_hand_over && loop.hand_over.firstWay(call);
   const double call_start = omp_get_wtime();
   bool timed = true;
@@ -114,8 +125,11 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     const auto blockBegin = [&](std::size_t b) { return range_begin + b * kBlockSize; };
     const auto blockEnd = [&](std::size_t b) { return std::min(range_end, blockBegin(b) + kBlockSize); };
     const auto pairRows = [&](std::size_t begin, std::size_t end) {
-      if (begin < end)
-        detail::pairBlock(law, pv, motion.dt, static_cast<std::size_t>(row[begin]), static_cast<std::size_t>(row[end]));
+      if (begin >= end) return;
+      detail::pairBlock(law, pv, motion.dt, static_cast<std::size_t>(row[begin]), static_cast<std::size_t>(row[end]));
+      // Copied while in cache; rows reaching a later thread's particles are
+      // copied before the sign that they are done.
+      if (forward) loop.forwarded.copyFrom(pv.out, row[begin], row[end]);
     };
 
     // First the rows reaching a later thread's particles (the last thread has none).
@@ -165,6 +179,12 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     detail::ParticleKernelView own_view = v;
     const PairResult* handed_next = handed.result.data();
     if (hand_over && t > 0) own_view.slots.handed_below = handed.below, own_view.slots.handed_next = &handed_next;
+    if (forward) {
+      // The segmented sum reads the copies (row by row it could not: the
+      // same bits either way), and the far slots are no longer asked for ahead.
+      own_view.slots.forwarded = &forwarded_entries;
+      own_view.segmented_slot_sums = true, own_view.partner_prefetch_entries = 0;
+    }
     bool may_move = t == 0;
     PassDisplacement travel;
     auto next_early = early.begin();

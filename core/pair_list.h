@@ -14,6 +14,7 @@
 
 #include <Eigen/Core>
 #include <atomic>
+#include <cassert>
 #include <cstdint>
 #include <cstring>
 #include <span>
@@ -34,6 +35,15 @@ struct PairResult {
 };
 static_assert(sizeof(PairResult) == 6 * sizeof(double), "the gather reads a slot as six contiguous doubles");
 
+// Partner entries whose results the fused step forwarded (forwarded_results.h),
+// chunk by chunk (parallel.h's kChunkSize particles): chunk c's particles
+// gather the copies [far_chunk_start[c], far_chunk_start[c + 1]) first, then
+// the slots near_slot[near_chunk_start[c] .. near_chunk_start[c + 1]).
+struct ForwardedEntries {
+  const std::int32_t *near_slot, *near_chunk_start, *far_chunk_start, *owner;
+  const PairResult* result;
+};
+
 // What the gather reads of a force list: each particle's own slots and its
 // partner slots. The step and the measurements sum through this one function,
 // so a particle's net force is the same bits wherever it is computed.
@@ -46,6 +56,9 @@ struct SlotView {
   // to it (handed_results.h), in turn: *handed_next is the next, and moves on.
   std::int32_t handed_below = 0;
   const PairResult** handed_next = nullptr;
+  // With `forwarded`, the segmented gather (slot_sums.h) reads the partner
+  // entries from there instead; accumulate() does not.
+  const ForwardedEntries* forwarded = nullptr;
 
   // Where partner slot k's result is read, given the next handed copy h;
   // moves h on past it if it was handed. A select, not a branch: a
@@ -63,6 +76,7 @@ struct SlotView {
   // each component is still summed in slot order, so the bits are those of
   // a sum component by component.
   void accumulate(std::size_t i, double f[3], double a[3]) const {
+    assert(!forwarded && "forwarded entries are read by sumSlotsOfBlock only");
     using Two = double __attribute__((vector_size(16)));
     Two s01 = {f[0], f[1]}, s2a0 = {f[2], a[0]}, sa12 = {a[1], a[2]};
     const auto load = [](const double* p) {

@@ -15,10 +15,12 @@
 #pragma once
 
 #include <algorithm>
+#include <cassert>
 #include <cstddef>
 #include <cstdint>
 
 #include "pair_list.h"
+#include "parallel.h"
 #include "record_math.h"
 
 namespace dem {
@@ -59,16 +61,16 @@ inline void prefetchPartnerSlot(const SlotView& v, std::size_t q) {
 }
 
 // For q in [from, to): adds (or, kPartner, subtracts the force and adds the
-// arm of) the slot slot_of(q) to the sum of particle owner_of(q) - begin; a
-// partner slot read where SlotView::partnerResult says. With kPrefetch (partner
+// arm of) the result results[slot_of(q)] to the sum of particle owner_of(q) -
+// begin; a partner slot read where SlotView::partnerResult says. With kPrefetch (partner
 // entries only) it asks for the slot kPartnerPrefetchDistance entries on, below
 // entry `prefetch_before`. Entries of one particle are consecutive. Always
 // inlined (as is its caller's lambda): once system.cpp also held the waves
 // of steps, g++ 12 left the prefetching variant out of line.
 template <bool kPartner, bool kHanded, bool kPrefetch, class SlotOf, class OwnerOf>
-[[gnu::always_inline]] inline void addSlotsToSums(const SlotView& v, std::size_t from, std::size_t to, SlotOf slot_of,
-                                                  OwnerOf owner_of, std::size_t begin, BlockSlotSums& out,
-                                                  std::size_t prefetch_before = 0) {
+[[gnu::always_inline]] inline void addSlotsToSums(const SlotView& v, const PairResult* results, std::size_t from,
+                                                  std::size_t to, SlotOf slot_of, OwnerOf owner_of, std::size_t begin,
+                                                  BlockSlotSums& out, std::size_t prefetch_before = 0) {
   // The second member's force lanes change sign (an exact flip of the sign
   // bit, off the chain of additions); its arm lane does not.
   const RecordMask sign_bits = kPartner ? RecordMask{INT64_MIN, INT64_MIN, INT64_MIN, 0} : RecordMask{};
@@ -79,7 +81,7 @@ template <bool kPartner, bool kHanded, bool kPrefetch, class SlotOf, class Owner
     if constexpr (kPrefetch) prefetchPartnerSlot(v, std::min(q + kPartnerPrefetchDistance, prefetch_before - 1));
     const std::int32_t k = slot_of(q);
     // force[3] then arm[3], contiguous
-    const double* r = kHanded ? v.partnerResult(k, h)->force : v.slot[k].force;
+    const double* r = kHanded ? v.partnerResult(k, h)->force : results[k].force;
     double* s = out.sum(static_cast<std::size_t>(owner_of(q)) - begin);
     storeRecord(s, loadRecord(s) + reinterpret_cast<Record>(reinterpret_cast<RecordMask>(loadRecord(r)) ^ sign_bits));
     storeHalfRecord(s + 4, loadHalfRecord(s + 4) + loadHalfRecord(r + 4));
@@ -94,7 +96,9 @@ template <bool kPartner, bool kHanded, bool kPrefetch, class SlotOf, class Owner
 // return out.sum(i - begin) holds particle i's force and arm sums, the bits of
 // SlotView::accumulate. With `partner_entries` (the list's count of partner
 // entries, not 0) it asks for the partner slots ahead as it goes; not when
-// it reads handed copies (those lists fit in cache).
+// it reads handed copies (those lists fit in cache). With v.forwarded (the
+// fused step's, forwarded_results.h), [begin, end) is one chunk of parallel.h's,
+// and it reads the chunk's partner entries from there.
 // Always inlined into the gather: g++ 12 left it out of line after an
 // unrelated change (45550f6), which cost the race step on one thread 1.5 %.
 [[gnu::always_inline]] inline void sumSlotsOfBlock(const SlotView& v, std::size_t begin, std::size_t end,
@@ -102,13 +106,30 @@ template <bool kPartner, bool kHanded, bool kPrefetch, class SlotOf, class Owner
   const auto at = [](const std::int32_t* offsets, std::size_t i) { return static_cast<std::size_t>(offsets[i]); };
   // Own slots: slot q belongs to first[q].
   detail::addSlotsToSums<false, false, false>(
-      v, at(v.row, begin), at(v.row, end), [](std::size_t q) { return static_cast<std::int32_t>(q); },
+      v, v.slot, at(v.row, begin), at(v.row, end), [](std::size_t q) { return static_cast<std::int32_t>(q); },
       [&v](std::size_t q) { return v.first[q]; }, begin, out);
+  if (v.forwarded) {
+    // The forwarded copies of the chunk's particles, then their other partner
+    // slots: for each particle the order of its partner entries.
+    const ForwardedEntries& fw = *v.forwarded;
+    assert(begin % kChunkSize == 0 && end - begin <= kChunkSize);
+    const std::size_t chunk = begin / kChunkSize;
+    detail::addSlotsToSums<true, false, false>(
+        v, fw.result, at(fw.far_chunk_start, chunk), at(fw.far_chunk_start, chunk + 1),
+        [](std::size_t e) { return static_cast<std::int32_t>(e); }, [&fw](std::size_t e) { return fw.owner[e]; }, begin,
+        out);
+    detail::addSlotsToSums<true, false, false>(
+        v, v.slot, at(fw.near_chunk_start, chunk), at(fw.near_chunk_start, chunk + 1),
+        [&fw](std::size_t q) { return fw.near_slot[q]; },
+        [&v, &fw](std::size_t q) { return v.second[fw.near_slot[q]]; }, begin, out);
+    return;
+  }
   // Partner slots: entry q is the slot partner_slot[q], whose second member owns it.
   const auto partners = [&]<bool kHanded, bool kPrefetch>() __attribute__((always_inline)) {
     detail::addSlotsToSums<true, kHanded, kPrefetch>(
-        v, at(v.partner_start, begin), at(v.partner_start, end), [&v](std::size_t q) { return v.partner_slot[q]; },
-        [&v](std::size_t q) { return v.second[v.partner_slot[q]]; }, begin, out, partner_entries);
+        v, v.slot, at(v.partner_start, begin), at(v.partner_start, end),
+        [&v](std::size_t q) { return v.partner_slot[q]; }, [&v](std::size_t q) { return v.second[v.partner_slot[q]]; },
+        begin, out, partner_entries);
   };
   if (v.handed_next) {
     partners.template operator()<true, false>();

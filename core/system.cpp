@@ -566,6 +566,7 @@ std::vector<MemoryPart> System::memoryBreakdown() const {
   wall_contacts += bytesOf(wall_candidates_.particle) + bytesOf(wall_candidates_.wall);
   std::size_t handed_results = 0;
   for (const HandedResults& h : fused_loop_.handed) handed_results += bytesOf(h.slot) + bytesOf(h.result);
+  const std::size_t forwarded_results = fused_loop_.forwarded.bytes();
   for (int c = 0; c < 3; ++c) {
     wall_contacts += bytesOf(wall_contacts_.force[c]) + bytesOf(wall_contacts_.moment[c]);
     positions_at_builds += bytesOf(built_at_.search[c]) + bytesOf(built_at_.refresh_offset[c]);
@@ -581,6 +582,7 @@ std::vector<MemoryPart> System::memoryBreakdown() const {
       {"positions_at_builds", positions_at_builds},
       {"index_at_build", bytesOf(index_at_build_)},
       {"handed_results", handed_results},
+      {"forwarded_results", forwarded_results},
   };
 }
 

@@ -137,6 +137,15 @@ class System {
     if (schedule_ != StepSchedule::Automatic) return schedule_ == StepSchedule::Fused;
     return particles_.size() >= kFusedStepFromParticles || omp_get_max_threads() == 1;
   }
+  // Where the fused step forwards the results of far pairs to their gather
+  // (forwarded_results.h): beyond `beyond_particles` particles, the slots
+  // whose members lie more than `distance` apart in the store. By default
+  // kForwardFarResultsBeyondParticles and kForwardDistance; the same bits
+  // either way (tests set it to reach the forwarding in small systems).
+  void setFarResultsForwarding(std::size_t beyond_particles, std::size_t distance) {
+    fused_loop_.forward_beyond_particles = beyond_particles;
+    fused_loop_.forward_distance = distance;
+  }
   // The step measures the particles' displacement since the force list's
   // refresh only when a bound of it could reach what the lists allow
   // (displacement_watch.h), or at every step. The same bits either way.

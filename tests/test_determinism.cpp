@@ -22,15 +22,19 @@ struct Snapshot {
   std::vector<double> wall_forces;
   std::size_t contacts = 0;
   std::uint64_t rebuilds = 0;
-  std::size_t handed_bytes = 0;  // what the fused step keeps of the results it hands between threads
+  std::size_t handed_bytes = 0;     // what the fused step keeps of the results it hands between threads
+  std::size_t forwarded_bytes = 0;  // and of the far results it forwards
 };
 
 // About 3400 frictional spheres in a box whose lid descends and shears, with
 // local damping (which turns any round-off difference into a sign flip).
-Snapshot runPacking(int threads, bool fused_passes = false) {
+// With `forward_beyond` > 0, the fused step forwards the results of the
+// slots whose members lie more than `forward_beyond` apart, at any size.
+Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_beyond = 0) {
   omp_set_num_threads(threads);
   System s = makeSystem(sandLaw(), 2e-5, 0.7);
   s.setStepSchedule(fused_passes ? System::StepSchedule::Fused : System::StepSchedule::TwoPasses);
+  if (forward_beyond > 0) s.setFarResultsForwarding(0, forward_beyond);
   const int per_side = 15;
   const double r = 1e-4, squeeze = 0.002;
   addSqueezedLattice(s, per_side, r, squeeze, 0.002, 0.5, 99);
@@ -53,7 +57,10 @@ Snapshot runPacking(int threads, bool fused_passes = false) {
   snap.contacts = coordination(s).contacts;
   snap.rebuilds = s.rebuildCount();
   for (const MemoryPart& part : s.memoryBreakdown())
-    if (part.what == "handed_results") snap.handed_bytes = part.bytes;
+    if (part.what == "handed_results")
+      snap.handed_bytes = part.bytes;
+    else if (part.what == "forwarded_results")
+      snap.forwarded_bytes = part.bytes;
   omp_set_num_threads(omp_get_num_procs());
   return snap;
 }
@@ -94,6 +101,24 @@ TEST(Determinism, FusedPassesGiveTheBitsOfTwoPasses) {
     EXPECT_EQ(fused.handed_bytes > 0, threads > 1) << threads << " threads";
   }
   EXPECT_TRUE(bitwiseEqual(two_passes.state, runPacking(2, false).state)) << "two passes, 2 threads";
+}
+
+// The fused step forwarding the results of far pairs to their gather
+// (forwarded_results.h; by default only beyond 65,536 particles, here for
+// the slots whose members lie more than 64 apart), against the two passes:
+// the same bits on 1, 2 and 4 threads, the copies taken across the threads'
+// cut before the sign that their rows are done. It fails when the copies are
+// left out, or taken after that sign.
+TEST(Determinism, ForwardedFarResultsGiveTheBitsOfTwoPasses) {
+  const Snapshot two_passes = runPacking(1, false);
+  for (int threads : {1, 2, 4}) {
+    const Snapshot forwarded = runPacking(threads, true, 64);
+    EXPECT_TRUE(bitwiseEqual(two_passes.state, forwarded.state)) << threads << " threads";
+    EXPECT_TRUE(bitwiseEqual(two_passes.forces, forwarded.forces)) << threads << " threads";
+    EXPECT_TRUE(bitwiseEqual(two_passes.wall_forces, forwarded.wall_forces)) << threads << " threads";
+    EXPECT_GT(forwarded.forwarded_bytes, 0u) << threads << " threads";
+    EXPECT_EQ(forwarded.handed_bytes, 0u) << "a step forwards or hands over, not both";
+  }
 }
 
 // The rows the fused step computes before any thread moves: every row of the

@@ -1,13 +1,16 @@
 // The particle pass's flat segmented sum of a block's slots (slot_sums.h)
-// against SlotView::accumulate, particle by particle, bit for bit; and both
+// against SlotView::accumulate, particle by particle, bit for bit; both
 // reading the slots of earlier threads from their handed copies
-// (handed_results.h).
+// (handed_results.h); the segmented sum reading far slots from their
+// forwarded copies (forwarded_results.h).
 #include <gtest/gtest.h>
+#include <omp.h>
 
 #include <algorithm>
 #include <cstring>
 #include <random>
 
+#include "forwarded_results.h"
 #include "handed_results.h"
 #include "pair_list.h"
 #include "slot_sums.h"
@@ -171,4 +174,117 @@ TEST(HandedResults, TheGatherSumsTheCopiesWithTheBitsOfTheSlots) {
     }
     EXPECT_EQ(next, handed.result.data() + handed.result.size()) << (segmented ? "segmented" : "row by row");
   }
+}
+
+namespace {
+// The partner slots of particle j whose members lie more than g apart, ascending.
+std::vector<std::int32_t> farPartnerSlots(const PairList& list, std::size_t j, std::size_t g) {
+  std::vector<std::int32_t> far;
+  for (std::int32_t q = list.partner_start[j]; q < list.partner_start[j + 1]; ++q) {
+    const std::int32_t k = list.partner_slot[static_cast<std::size_t>(q)];
+    if (j - static_cast<std::size_t>(list.first[static_cast<std::size_t>(k)]) > g) far.push_back(k);
+  }
+  return far;
+}
+}  // namespace
+
+// The forwarded entries (forwarded_results.h): each particle's partner slots
+// whose members lie more than the distance apart, first among its entries,
+// in gather order chunk by chunk; the others kept in order; the copy map the
+// forwarded slots ascending, each to its own entry.
+TEST(ForwardedResults, AreThePartnerSlotsWhoseMembersLieFartherApartThanTheDistance) {
+  std::mt19937_64 rng(11);
+  const std::size_t n = 1000, g = 150;  // reaches up to 300: about half the slots beyond g
+  PairList list = randomPairList(n, rng);
+  ForwardedResults fw;
+  fw.find(list, n, g);
+  ASSERT_TRUE(fw.foundFor(list.serial, n, g));
+  EXPECT_FALSE(fw.foundFor(list.serial, n, g + 1));
+  std::vector<std::int32_t> far_in_gather_order;
+  std::size_t near_seen = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    const std::vector<std::int32_t> far = farPartnerSlots(list, j, g);
+    const std::size_t entries = static_cast<std::size_t>(list.partner_start[j + 1] - list.partner_start[j]);
+    // The far ones are the first of j's entries; the rest follow in near_slot.
+    for (std::size_t m = 0; m < far.size(); ++m)
+      EXPECT_EQ(list.partner_slot[static_cast<std::size_t>(list.partner_start[j]) + m], far[m]) << j;
+    for (std::size_t m = far.size(); m < entries; ++m)
+      EXPECT_EQ(fw.near_slot[near_seen++], list.partner_slot[static_cast<std::size_t>(list.partner_start[j]) + m]);
+    far_in_gather_order.insert(far_in_gather_order.end(), far.begin(), far.end());
+  }
+  ASSERT_GT(far_in_gather_order.size(), list.size() / 4);
+  ASSERT_LT(far_in_gather_order.size(), list.size());
+  EXPECT_EQ(near_seen, fw.near_slot.size());
+  ASSERT_EQ(fw.owner.size(), far_in_gather_order.size());
+  for (std::size_t e = 0; e < fw.owner.size(); ++e)
+    EXPECT_EQ(fw.owner[e], list.second[static_cast<std::size_t>(far_in_gather_order[e])]) << e;
+  // Chunk by chunk: the chunk's particles' entries, of both kinds.
+  ASSERT_EQ(fw.far_chunk_start.size(), chunkCount(n) + 1);
+  ASSERT_EQ(fw.near_chunk_start.size(), chunkCount(n) + 1);
+  for (std::size_t c = 0; c <= chunkCount(n); ++c) {
+    const std::size_t j = std::min(n, c * kChunkSize);
+    const auto far_before = static_cast<std::int32_t>(
+        std::lower_bound(fw.owner.begin(), fw.owner.end(), static_cast<std::int32_t>(j)) - fw.owner.begin());
+    EXPECT_EQ(fw.far_chunk_start[c], far_before) << c;
+    EXPECT_EQ(fw.near_chunk_start[c] + far_before, list.partner_start[j]) << c;
+  }
+  // Found in parallel: the same arrays on one thread.
+  const int threads = omp_get_max_threads();
+  omp_set_num_threads(1);
+  ForwardedResults alone;
+  alone.find(list, n, g);
+  omp_set_num_threads(threads);
+  EXPECT_EQ(alone.owner, fw.owner);
+  EXPECT_EQ(alone.near_slot, fw.near_slot);
+  EXPECT_EQ(alone.copy_slot, fw.copy_slot);
+  EXPECT_EQ(alone.copy_entry, fw.copy_entry);
+  // Copied in pieces of rows, as the pair pass computes them.
+  for (std::size_t i = 0; i < n; i += 37)
+    fw.copyFrom(list.result.data(), list.row_start[i], list.row_start[std::min(n, i + 37)]);
+  EXPECT_TRUE(std::is_sorted(fw.copy_slot.begin(), fw.copy_slot.end()));
+  for (std::size_t e = 0; e < fw.owner.size(); ++e)
+    EXPECT_TRUE(sameBits(fw.result[e].force, list.result[static_cast<std::size_t>(far_in_gather_order[e])].force, 6))
+        << e;
+}
+
+// The segmented sum reading the forwarded copies gives each particle the bits
+// of its own accumulation over the slots, and reads the copies, not the far
+// slots (a poisoned copy shows in its particle's sum).
+TEST(SlotSums, ForwardedCopiesGiveTheBitsOfTheSlots) {
+  std::mt19937_64 rng(13);
+  const std::size_t n = 1000, g = 150;
+  const PairList list = randomPairList(n, rng);
+  ForwardedResults fw;
+  fw.find(list, n, g);
+  fw.copyFrom(list.result.data(), 0, static_cast<std::int32_t>(list.size()));
+  const ForwardedEntries entries = fw.view();
+  SlotView forwarded = list.slots();
+  forwarded.forwarded = &entries;
+  const SlotView plain = list.slots();
+  const auto sumChunk = [&](std::size_t begin, std::size_t end, BlockSlotSums& sums) {
+    for (std::size_t m = 0; m < end - begin; ++m) {
+      const double start[8] = {1.0, -2.0, 0.25, 0.0, 0.0, 0.0, 0.0, 0.0};
+      std::memcpy(sums.sum(m), start, sizeof start);
+    }
+    sumSlotsOfBlock(forwarded, begin, end, sums);
+  };
+  for (std::size_t begin = 0; begin < n; begin += kChunkSize) {
+    const std::size_t end = std::min(n, begin + kChunkSize);
+    BlockSlotSums sums;
+    sumChunk(begin, end, sums);
+    for (std::size_t i = begin; i < end; ++i) {
+      double f[3] = {1.0, -2.0, 0.25}, a[3] = {0.0, 0.0, 0.0};
+      plain.accumulate(i, f, a);
+      EXPECT_TRUE(sameBits(sums.sum(i - begin), f, 3)) << "particle " << i;
+      EXPECT_TRUE(sameBits(sums.sum(i - begin) + 3, a, 3)) << "particle " << i;
+    }
+  }
+  ASSERT_FALSE(fw.owner.empty());
+  const std::size_t last = fw.owner.size() - 1, owner = static_cast<std::size_t>(fw.owner[last]);
+  fw.result[last].force[1] = NAN;
+  BlockSlotSums sums;
+  const std::size_t begin = owner / kChunkSize * kChunkSize;
+  sumChunk(begin, std::min(n, begin + kChunkSize), sums);
+  EXPECT_TRUE(std::isnan(sums.sum(owner - begin)[1])) << "particle " << owner << " should have read its copy";
+  EXPECT_FALSE(std::isnan(sums.sum(owner - begin)[0]));
 }

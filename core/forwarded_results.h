@@ -1,0 +1,79 @@
+// The results of far pairs forwarded to their second members' gather: copied,
+// as the pair pass computes them, into an array in the order that gather
+// reads them.
+//
+// Why: a pair's slot lies in its first member's row, and the second member
+// gathers it later in the step. On the Morton curve a few pairs in a hundred
+// join spheres tens of thousands apart, whose slot was written so long before
+// the gather that at 1M particles it is back in memory; each such gather load
+// waited about 100 TSC cycles (docs/performance.md, "Far partners beyond the
+// L3"), and asking for it ahead (slot_sums.h) brought only part of that back.
+// Forwarded, the pair pass writes each far result a second time while it is in
+// cache, and the gather reads the copies in order, a stream the hardware
+// fetches ahead. Timed in pairs on a Zen 5 (docs/performance.md, "Far results
+// forwarded"): the 1M step 6-7 % faster on 1 and 2 threads.
+//
+// The entries forwarded are the partner entries whose slot's members lie more
+// than `distance` apart in the store. For each particle those are the first
+// of its partner entries (its partner slots ascend, and so do their first
+// members), so the gather sums the forwarded copies and then the rest, each
+// particle's in the order of SlotView::accumulate: the same bits. The copies
+// are bitwise.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "aligned_vector.h"
+#include "pair_list.h"
+
+namespace dem {
+
+// Beyond this many particles the fused step forwards the far results (up to
+// it the threads hand the results across their cut over instead,
+// handed_results.h, and the curve's far pairs are few). On a Zen 5, timed in
+// pairs with and without: 128k 3-5 % faster on 1 thread, 1M 6-7 % on 1 and 2.
+// (fused_step.h asserts that the two sizes do not overlap.)
+inline constexpr std::size_t kForwardFarResultsBeyondParticles = 65536;
+
+// Slots whose members lie further apart than this are forwarded: at 1M,
+// 16,384 forwards 4.5 % of the partner entries and was as fast as 4,096
+// (10 %) and 32,768 (3.2 %) in the same pairs.
+inline constexpr std::size_t kForwardDistance = 16384;
+
+struct ForwardedResults {
+  std::uint64_t list_serial = 0;  // PairList::serial the entries were found in (0: none)
+  std::size_t particles = 0, distance = 0;
+  AlignedVector<std::int32_t> near_slot;         // the partner entries not forwarded, in gather order
+  AlignedVector<std::int32_t> near_chunk_start;  // [chunk]: its particles' first in near_slot; one more at the end
+  AlignedVector<std::int32_t> far_chunk_start;   // [chunk]: its particles' first forwarded entry; one more at the end
+  AlignedVector<std::int32_t> owner;             // [entry]: the particle that gathers it, ascending
+  AlignedVector<PairResult> result;              // [entry]: the copy
+  // The forwarded slots, ascending, and the entry each is copied to.
+  AlignedVector<std::int32_t> copy_slot, copy_entry;
+  // Each chunk of rows' first in copy_slot (find()'s scratch).
+  AlignedVector<std::int32_t> copy_chunk_start;
+
+  bool foundFor(std::uint64_t serial, std::size_t n, std::size_t g) const {
+    return list_serial == serial && particles == n && distance == g;
+  }
+
+  // The entries of `list` (of n particles) whose slot's members lie more
+  // than g apart. Keeps its arrays' room for the next list.
+  void find(const PairList& list, std::size_t n, std::size_t g);
+
+  // Copies the results of the forwarded slots in [from, to).
+  void copyFrom(const PairResult* results, std::int32_t from, std::int32_t to);
+
+  // What the gather reads (SlotView::forwarded points at one).
+  ForwardedEntries view() const {
+    return {near_slot.data(), near_chunk_start.data(), far_chunk_start.data(), owner.data(), result.data()};
+  }
+
+  // Gives the arrays' memory back (while the step does not forward).
+  void release() { *this = ForwardedResults{}; }
+
+  std::size_t bytes() const;
+};
+
+}  // namespace dem
