@@ -28,13 +28,13 @@ struct Snapshot {
 
 // About 3400 frictional spheres in a box whose lid descends and shears, with
 // local damping (which turns any round-off difference into a sign flip).
-// With `forward_beyond` > 0, the fused step forwards the results of the
-// slots whose members lie more than `forward_beyond` apart, at any size.
-Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_beyond = 0) {
+// With `forward_distance` > 0, the fused step forwards the results of the
+// slots whose members lie more than `forward_distance` apart, at any size.
+Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_distance = 0) {
   omp_set_num_threads(threads);
   System s = makeSystem(sandLaw(), 2e-5, 0.7);
   s.setStepSchedule(fused_passes ? System::StepSchedule::Fused : System::StepSchedule::TwoPasses);
-  if (forward_beyond > 0) s.setFarResultsForwarding(0, forward_beyond);
+  if (forward_distance > 0) s.setFarResultsForwarding(0, forward_distance);
   const int per_side = 15;
   const double r = 1e-4, squeeze = 0.002;
   addSqueezedLattice(s, per_side, r, squeeze, 0.002, 0.5, 99);
@@ -106,9 +106,8 @@ TEST(Determinism, FusedPassesGiveTheBitsOfTwoPasses) {
 // The fused step forwarding the results of far pairs to their gather
 // (forwarded_results.h; by default only beyond 65,536 particles, here for
 // the slots whose members lie more than 64 apart), against the two passes:
-// the same bits on 1, 2 and 4 threads, the copies taken across the threads'
-// cut before the sign that their rows are done. It fails when the copies are
-// left out, or taken after that sign.
+// the same bits on 1, 2 and 4 threads, the copies of pairs across the
+// threads' cut among them. It fails when the copies are left out.
 TEST(Determinism, ForwardedFarResultsGiveTheBitsOfTwoPasses) {
   const Snapshot two_passes = runPacking(1, false);
   for (int threads : {1, 2, 4}) {
