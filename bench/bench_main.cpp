@@ -27,6 +27,7 @@ int main(int argc, char** argv) {
   dem::bench::registerPassBenchmarks();
   dem::bench::registerSweepBenchmarks();
   dem::bench::registerSizeRatioBenchmarks();
+  dem::bench::registerForwardingBenchmarks();
   dem::bench::registerApparatusBenchmarks();
   dem::bench::registerMachineBenchmarks();
   benchmark::RunSpecifiedBenchmarks();

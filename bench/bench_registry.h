@@ -16,6 +16,7 @@ void registerStepBenchmarks();
 void registerPassBenchmarks();
 void registerSweepBenchmarks();
 void registerSizeRatioBenchmarks();
+void registerForwardingBenchmarks();
 void registerApparatusBenchmarks();
 void registerMachineBenchmarks();
 

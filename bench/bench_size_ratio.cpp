@@ -27,12 +27,6 @@
 namespace dem::bench {
 namespace {
 
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  const std::size_t m = v.size() / 2;
-  return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
-}
-
 void sizeRatioBenchmark(benchmark::State& state, std::int64_t large, std::int64_t threads) {
   useThreads(threads);
   System small = warmedUpSystem(benchPacking(15000), 0);
