@@ -93,7 +93,9 @@ inline bool segmentedSlotSums(std::size_t n, int threads) {
 // Particles from which the gather asks for its partner slots ahead
 // (slot_sums.h). Beyond the L3 the slots of far partners come from memory:
 // 512k and 1M particles 3-8 % faster a step for it on a Zen 5; 128k on 1 thread
-// 3 % slower (docs/performance.md, "Far partners beyond the L3").
+// 3 % slower (docs/performance.md, "Far partners beyond the L3"). The fused
+// step, which forwards the far results instead (forwarded_results.h), does
+// not; the two passes (System::StepSchedule::TwoPasses) still do.
 inline constexpr std::size_t kPrefetchPartnerSlotsFromParticles = std::size_t{1} << 18;
 
 inline bool prefetchesPartnerSlots(std::size_t n) { return n >= kPrefetchPartnerSlotsFromParticles; }
