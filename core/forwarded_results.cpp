@@ -25,6 +25,11 @@ void sizeTo(AlignedVector<T>& v, std::size_t count) {
 
 void ForwardedResults::find(const PairList& list, std::size_t n, std::size_t g) {
   list_serial = list.serial, particles = n, distance = g;
+  if (n == 0) {
+    near_slot.clear(), owner.clear(), result.clear(), copy_slot.clear(), copy_entry.clear();
+    near_chunk_start.assign(1, 0), far_chunk_start.assign(1, 0), copy_chunk_start.assign(1, 0);
+    return;
+  }
   const std::int32_t* row = list.row_start.data();
   const std::int32_t* first = list.first.data();
   const std::int32_t* second = list.second.data();
@@ -32,10 +37,10 @@ void ForwardedResults::find(const PairList& list, std::size_t n, std::size_t g) 
   const std::int32_t* partner_slot = list.partner_slot.data();
   const auto chunks = static_cast<std::size_t>(chunkCount(n));
   const auto chunkEnd = [n](std::size_t c) { return std::min(n, (c + 1) * kChunkSize); };
-  // Whether slot k's members lie more than g apart. Its partner entry comes
-  // first among its second member's (their slots ascend, and so do their
-  // first members); tested without branches, as the counts per particle are
-  // random.
+  // Whether slot k's members lie more than g apart. Its partner entry then
+  // lies among the first of its second member's (their slots ascend, and so
+  // do their first members). The entries and slots are sorted out without
+  // branches on it, as the counts per particle are random.
   const auto forwards = [&](std::int32_t k) { return static_cast<std::size_t>(second[k] - first[k]) > g; };
   // Counts of each chunk's particles' entries (partner entries) or slots
   // (rows) forwarded, then their sums: where each chunk's go. The same arrays

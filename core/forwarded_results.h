@@ -36,9 +36,9 @@ namespace dem {
 // (fused_step.h asserts that the two sizes do not overlap.)
 inline constexpr std::size_t kForwardFarResultsBeyondParticles = 65536;
 
-// Slots whose members lie further apart than this are forwarded: at 1M,
-// 16,384 forwards 4.5 % of the partner entries and was as fast as 4,096
-// (10 %) and 32,768 (3.2 %) in the same pairs.
+// Slots whose members lie further apart than this are forwarded: in the 1M
+// sweep packing 16,384 forwards 4.1 % of the partner entries, and a scratch
+// prototype was as fast with it as with 4,096 (10 %) and 32,768 (3.2 %).
 inline constexpr std::size_t kForwardDistance = 16384;
 
 struct ForwardedResults {

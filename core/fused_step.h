@@ -73,8 +73,10 @@ inline void findReachingRows(const std::int32_t* row, const std::int32_t* second
 // 128k level, and 1M 3.5 % slower, its 26k handed results a buffer of 1.25 MB
 // whose lines cost more than reading the slots where they lie.
 inline constexpr std::size_t kHandedResultsUpToParticles = 65536;
+// A step that forwards never hands over (fusedStep's may_hand_over); this
+// only keeps the default sizes from leaving a gap between the two.
 static_assert(kForwardFarResultsBeyondParticles >= kHandedResultsUpToParticles,
-              "by default a step hands results over or forwards them, by its size");
+              "the default sizes should hand over up to where forwarding begins");
 
 // One step's forces and motion; returns how far the particles moved
 // (PassDisplacement; the displacement since the force list's refresh only
@@ -181,7 +183,8 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     if (hand_over && t > 0) own_view.slots.handed_below = handed.below, own_view.slots.handed_next = &handed_next;
     if (forward) {
       // The segmented sum reads the copies (row by row it could not: the
-      // same bits either way), and the far slots are no longer asked for ahead.
+      // same bits either way), and asks for no partner slot ahead, near or
+      // far (as in the pairs that timed it, docs/performance.md).
       own_view.slots.forwarded = &forwarded_entries;
       own_view.segmented_slot_sums = true, own_view.partner_prefetch_entries = 0;
     }

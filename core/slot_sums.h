@@ -112,8 +112,11 @@ template <bool kPartner, bool kHanded, bool kPrefetch, class SlotOf, class Owner
     // The forwarded copies of the chunk's particles, then their other partner
     // slots: for each particle the order of its partner entries.
     const ForwardedEntries& fw = *v.forwarded;
-    assert(begin % kChunkSize == 0 && end - begin <= kChunkSize);
+    // One whole chunk (the store's last may be short): its entries are the chunk's.
+    assert(begin % kChunkSize == 0 && end - begin <= kChunkSize && !v.handed_next);
     const std::size_t chunk = begin / kChunkSize;
+    assert(fw.far_chunk_start[chunk] == fw.far_chunk_start[chunk + 1] ||
+           static_cast<std::size_t>(fw.owner[fw.far_chunk_start[chunk + 1] - 1]) < end);
     detail::addSlotsToSums<true, false, false>(
         v, fw.result, at(fw.far_chunk_start, chunk), at(fw.far_chunk_start, chunk + 1),
         [](std::size_t e) { return static_cast<std::int32_t>(e); }, [&fw](std::size_t e) { return fw.owner[e]; }, begin,

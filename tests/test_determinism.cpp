@@ -110,6 +110,7 @@ TEST(Determinism, FusedPassesGiveTheBitsOfTwoPasses) {
 // threads' cut among them. It fails when the copies are left out.
 TEST(Determinism, ForwardedFarResultsGiveTheBitsOfTwoPasses) {
   const Snapshot two_passes = runPacking(1, false);
+  ASSERT_GT(two_passes.rebuilds, 1u) << "the run should cross neighbour rebuilds (each finds the entries again)";
   for (int threads : {1, 2, 4}) {
     const Snapshot forwarded = runPacking(threads, true, 64);
     EXPECT_TRUE(bitwiseEqual(two_passes.state, forwarded.state)) << threads << " threads";

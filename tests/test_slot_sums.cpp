@@ -228,16 +228,22 @@ TEST(ForwardedResults, AreThePartnerSlotsWhoseMembersLieFartherApartThanTheDista
     EXPECT_EQ(fw.far_chunk_start[c], far_before) << c;
     EXPECT_EQ(fw.near_chunk_start[c] + far_before, list.partner_start[j]) << c;
   }
-  // Found in parallel: the same arrays on one thread.
+  // The same arrays on 1 and 4 threads.
   const int threads = omp_get_max_threads();
+  ForwardedResults alone, four;
   omp_set_num_threads(1);
-  ForwardedResults alone;
   alone.find(list, n, g);
+  omp_set_num_threads(4);
+  four.find(list, n, g);
   omp_set_num_threads(threads);
-  EXPECT_EQ(alone.owner, fw.owner);
-  EXPECT_EQ(alone.near_slot, fw.near_slot);
-  EXPECT_EQ(alone.copy_slot, fw.copy_slot);
-  EXPECT_EQ(alone.copy_entry, fw.copy_entry);
+  for (const ForwardedResults* other : {&alone, &four}) {
+    EXPECT_EQ(other->owner, fw.owner);
+    EXPECT_EQ(other->near_slot, fw.near_slot);
+    EXPECT_EQ(other->near_chunk_start, fw.near_chunk_start);
+    EXPECT_EQ(other->far_chunk_start, fw.far_chunk_start);
+    EXPECT_EQ(other->copy_slot, fw.copy_slot);
+    EXPECT_EQ(other->copy_entry, fw.copy_entry);
+  }
   // Copied in pieces of rows, as the pair pass computes them.
   for (std::size_t i = 0; i < n; i += 37)
     fw.copyFrom(list.result.data(), list.row_start[i], list.row_start[std::min(n, i + 37)]);
@@ -287,4 +293,33 @@ TEST(SlotSums, ForwardedCopiesGiveTheBitsOfTheSlots) {
   sumChunk(begin, std::min(n, begin + kChunkSize), sums);
   EXPECT_TRUE(std::isnan(sums.sum(owner - begin)[1])) << "particle " << owner << " should have read its copy";
   EXPECT_FALSE(std::isnan(sums.sum(owner - begin)[0]));
+}
+
+// The edges: fewer particles than a chunk, a distance no pair reaches, no
+// particles at all, and a second list found in the arrays of a first.
+TEST(ForwardedResults, HandleOneShortChunkNoFarPairsNoParticlesAndANewList) {
+  std::mt19937_64 rng(17);
+  const PairList small = randomPairList(100, rng);  // reaches up to 99: the whole store
+  ForwardedResults fw;
+  fw.find(small, 100, 40);
+  ASSERT_EQ(fw.far_chunk_start.size(), 2u);
+  EXPECT_GT(fw.owner.size(), 0u);
+  EXPECT_EQ(static_cast<std::size_t>(fw.far_chunk_start[1]), fw.owner.size());
+  EXPECT_EQ(fw.near_chunk_start[1] + fw.far_chunk_start[1], small.partner_start[100]);
+  fw.find(small, 100, 100);  // no two particles lie more than 99 apart
+  EXPECT_TRUE(fw.owner.empty());
+  EXPECT_TRUE(fw.copy_slot.empty());
+  EXPECT_EQ(fw.near_slot.size(), small.size());
+  fw.find(PairList{}, 0, 16);
+  EXPECT_TRUE(fw.owner.empty() && fw.near_slot.empty());
+  EXPECT_EQ(fw.far_chunk_start, (AlignedVector<std::int32_t>{0}));
+  // A larger list after those: the same arrays as found afresh.
+  const PairList large = randomPairList(1000, rng);
+  fw.find(large, 1000, 150);
+  ForwardedResults fresh;
+  fresh.find(large, 1000, 150);
+  EXPECT_EQ(fw.owner, fresh.owner);
+  EXPECT_EQ(fw.near_slot, fresh.near_slot);
+  EXPECT_EQ(fw.near_chunk_start, fresh.near_chunk_start);
+  EXPECT_EQ(fw.copy_entry, fresh.copy_entry);
 }
