@@ -30,7 +30,7 @@ struct Snapshot {
 // local damping (which turns any round-off difference into a sign flip).
 // With `forward_distance` > 0, the fused step forwards the results of the
 // slots whose members lie more than `forward_distance` apart, at any size.
-Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_distance = 0) {
+Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_distance = 0, int steps = 3000) {
   omp_set_num_threads(threads);
   System s = makeSystem(sandLaw(), 2e-5, 0.7);
   s.setStepSchedule(fused_passes ? System::StepSchedule::Fused : System::StepSchedule::TwoPasses);
@@ -42,7 +42,7 @@ Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_
   s.walls()[5].velocity = Eigen::Vector3d(0.2, 0.0, -1.0);
   for (std::size_t i = 0; i < s.particles().size(); i += 3) s.particles().flags()[i] |= flag::kRotationLocked;
   s.setTimeStep(1e-8);
-  s.run(3000);
+  s.run(steps);
   Snapshot snap;
   for (std::size_t c = 0; c < ParticleStore::kArrayCount; ++c) {
     const auto& col = s.particles().rawArray(c);
@@ -119,6 +119,16 @@ TEST(Determinism, ForwardedFarResultsGiveTheBitsOfTwoPasses) {
     EXPECT_GT(forwarded.forwarded_bytes, 0u) << threads << " threads";
     EXPECT_EQ(forwarded.handed_bytes, 0u) << "a step forwards or hands over, not both";
   }
+}
+
+// The same, short (300 steps on 2 threads), for the sanitizer build, which
+// leaves the long one out (scripts/test).
+TEST(Determinism, ForwardedFarResultsShortRunGivesTheBitsOfTwoPasses) {
+  const Snapshot two_passes = runPacking(1, false, 0, 300);
+  const Snapshot forwarded = runPacking(2, true, 64, 300);
+  EXPECT_TRUE(bitwiseEqual(two_passes.state, forwarded.state));
+  EXPECT_TRUE(bitwiseEqual(two_passes.forces, forwarded.forces));
+  EXPECT_GT(forwarded.forwarded_bytes, 0u);
 }
 
 // The rows the fused step computes before any thread moves: every row of the
