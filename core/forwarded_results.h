@@ -11,7 +11,7 @@
 // Forwarded, the pair pass writes each far result a second time while it is in
 // cache, and the gather reads the copies in order, a stream the hardware
 // fetches ahead. Timed in pairs on a Zen 5 (docs/performance.md, "Far results
-// forwarded"): the 1M step 6-7 % faster on 1 and 2 threads.
+// forwarded to their gather"): the 1M step 5-7 % faster on 1 and 2 threads.
 //
 // The entries forwarded are the partner entries whose slot's members lie more
 // than `distance` apart in the store. For each particle those are the first
@@ -32,7 +32,8 @@ namespace dem {
 // Beyond this many particles the fused step forwards the far results (up to
 // it the threads hand the results across their cut over instead,
 // handed_results.h, and the curve's far pairs are few). On a Zen 5, timed in
-// pairs with and without: 128k 3-5 % faster on 1 thread, 1M 6-7 % on 1 and 2.
+// pairs with and without: 128k 4 % faster on 1 thread (level on 2), 512k 3-5 %,
+// 1M 5-7 % on 1 and 2.
 // (fused_step.h asserts that the two sizes do not overlap.)
 inline constexpr std::size_t kForwardFarResultsBeyondParticles = 65536;
 
