@@ -26,7 +26,7 @@ void sizeTo(AlignedVector<T>& v, std::size_t count) {
 void ForwardedResults::find(const PairList& list, std::size_t n, std::size_t g) {
   list_serial = list.serial, particles = n, distance = g;
   if (n == 0) {
-    near_slot.clear(), owner.clear(), result.clear(), copy_slot.clear(), copy_entry.clear();
+    near_slot.clear(), near_owner.clear(), owner.clear(), result.clear(), copy_slot.clear(), copy_entry.clear();
     near_chunk_start.assign(1, 0), far_chunk_start.assign(1, 0), copy_chunk_start.assign(1, 0);
     return;
   }
@@ -66,9 +66,11 @@ void ForwardedResults::find(const PairList& list, std::size_t n, std::size_t g) 
   const auto forwarded = static_cast<std::size_t>(far_chunk_start[chunks]);
   sizeTo(owner, forwarded), sizeTo(result, forwarded);
   sizeTo(near_slot, static_cast<std::size_t>(near_chunk_start[chunks]));
+  sizeTo(near_owner, near_slot.size());
 #pragma omp parallel for schedule(static)
   for (std::size_t c = 0; c < chunks; ++c) {
-    std::int32_t sink = 0;  // where the write an entry does not take goes
+    std::int32_t sink = 0;  // where the writes an entry does not take go
+    std::uint8_t owner_sink = 0;
     std::int32_t e = far_chunk_start[c], m = near_chunk_start[c];
     for (std::size_t j = c * kChunkSize; j < chunkEnd(c); ++j)
       for (std::int32_t q = partner_start[j]; q < partner_start[j + 1]; ++q) {
@@ -76,6 +78,7 @@ void ForwardedResults::find(const PairList& list, std::size_t n, std::size_t g) 
         const bool far = forwards(k);
         *(far ? &owner[static_cast<std::size_t>(e)] : &sink) = static_cast<std::int32_t>(j);
         *(far ? &sink : &near_slot[static_cast<std::size_t>(m)]) = k;
+        *(far ? &owner_sink : &near_owner[static_cast<std::size_t>(m)]) = static_cast<std::uint8_t>(j - c * kChunkSize);
         e += far, m += !far;
       }
   }
@@ -116,8 +119,8 @@ void ForwardedResults::copyFrom(const PairResult* results, std::int32_t from, st
 }
 
 std::size_t ForwardedResults::bytes() const {
-  return bytesOf(near_slot) + bytesOf(near_chunk_start) + bytesOf(far_chunk_start) + bytesOf(owner) + bytesOf(result) +
-         bytesOf(copy_slot) + bytesOf(copy_entry) + bytesOf(copy_chunk_start);
+  return bytesOf(near_slot) + bytesOf(near_owner) + bytesOf(near_chunk_start) + bytesOf(far_chunk_start) +
+         bytesOf(owner) + bytesOf(result) + bytesOf(copy_slot) + bytesOf(copy_entry) + bytesOf(copy_chunk_start);
 }
 
 }  // namespace dem

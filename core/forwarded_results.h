@@ -26,6 +26,7 @@
 
 #include "aligned_vector.h"
 #include "pair_list.h"
+#include "parallel.h"
 
 namespace dem {
 
@@ -42,10 +43,16 @@ inline constexpr std::size_t kForwardFarResultsBeyondParticles = 65536;
 // prototype was as fast with it as with 4,096 (10 %) and 32,768 (3.2 %).
 inline constexpr std::size_t kForwardDistance = 16384;
 
+static_assert(kChunkSize <= 256, "a near entry's particle is a byte past its chunk's first");
+
 struct ForwardedResults {
   std::uint64_t list_serial = 0;  // PairList::serial the entries were found in (0: none)
   std::size_t particles = 0, distance = 0;
-  AlignedVector<std::int32_t> near_slot;         // the partner entries not forwarded, in gather order
+  AlignedVector<std::int32_t> near_slot;  // the partner entries not forwarded, in gather order
+  // [near entry]: its particle less its chunk's first, so that the gather
+  // need not read second[slot] to know whose sum an entry adds to (a load
+  // the sum's address then waits on): the 1M step 3-4 % faster for it.
+  AlignedVector<std::uint8_t> near_owner;
   AlignedVector<std::int32_t> near_chunk_start;  // [chunk]: its particles' first in near_slot; one more at the end
   AlignedVector<std::int32_t> far_chunk_start;   // [chunk]: its particles' first forwarded entry; one more at the end
   AlignedVector<std::int32_t> owner;             // [entry]: the particle that gathers it, ascending
@@ -68,7 +75,8 @@ struct ForwardedResults {
 
   // What the gather reads (SlotView::forwarded points at one).
   ForwardedEntries view() const {
-    return {near_slot.data(), near_chunk_start.data(), far_chunk_start.data(), owner.data(), result.data()};
+    return {near_slot.data(),       near_owner.data(), near_chunk_start.data(),
+            far_chunk_start.data(), owner.data(),      result.data()};
   }
 
   // Gives the arrays' memory back (while the step does not forward).

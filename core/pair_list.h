@@ -38,9 +38,12 @@ static_assert(sizeof(PairResult) == 6 * sizeof(double), "the gather reads a slot
 // Partner entries whose results the fused step forwarded (forwarded_results.h),
 // chunk by chunk (parallel.h's kChunkSize particles): chunk c's particles
 // gather the copies [far_chunk_start[c], far_chunk_start[c + 1]) first, then
-// the slots near_slot[near_chunk_start[c] .. near_chunk_start[c + 1]).
+// the slots near_slot[near_chunk_start[c] .. near_chunk_start[c + 1]), near
+// entry q's particle the chunk's first plus near_owner[q].
 struct ForwardedEntries {
-  const std::int32_t *near_slot, *near_chunk_start, *far_chunk_start, *owner;
+  const std::int32_t* near_slot;
+  const std::uint8_t* near_owner;
+  const std::int32_t *near_chunk_start, *far_chunk_start, *owner;
   const PairResult* result;
 };
 

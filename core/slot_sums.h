@@ -124,7 +124,7 @@ template <bool kPartner, bool kHanded, bool kPrefetch, class SlotOf, class Owner
     detail::addSlotsToSums<true, false, false>(
         v, v.slot, at(fw.near_chunk_start, chunk), at(fw.near_chunk_start, chunk + 1),
         [&fw](std::size_t q) { return fw.near_slot[q]; },
-        [&v, &fw](std::size_t q) { return v.second[fw.near_slot[q]]; }, begin, out);
+        [&fw, begin](std::size_t q) { return begin + fw.near_owner[q]; }, begin, out);
     return;
   }
   // Partner slots: entry q is the slot partner_slot[q], whose second member owns it.

@@ -47,7 +47,7 @@ static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save 
 // nor wave_schedule_, waves_, updates_in_waves_, searches_in_waves_, wave_reach_ and
 // wave_reach_list_ (found again for a loaded list, which has a new serial): a wave gives the bits of its
 // steps one at a time (step_wave.h).)
-static_assert(sizeof(System) == 2344,
+static_assert(sizeof(System) == 2368,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 

@@ -208,8 +208,10 @@ TEST(ForwardedResults, AreThePartnerSlotsWhoseMembersLieFartherApartThanTheDista
     // The far ones are the first of j's entries; the rest follow in near_slot.
     for (std::size_t m = 0; m < far.size(); ++m)
       EXPECT_EQ(list.partner_slot[static_cast<std::size_t>(list.partner_start[j]) + m], far[m]) << j;
-    for (std::size_t m = far.size(); m < entries; ++m)
+    for (std::size_t m = far.size(); m < entries; ++m) {
+      EXPECT_EQ(fw.near_owner[near_seen], j % kChunkSize) << j;
       EXPECT_EQ(fw.near_slot[near_seen++], list.partner_slot[static_cast<std::size_t>(list.partner_start[j]) + m]);
+    }
     far_in_gather_order.insert(far_in_gather_order.end(), far.begin(), far.end());
   }
   ASSERT_GT(far_in_gather_order.size(), list.size() / 4);
@@ -239,6 +241,7 @@ TEST(ForwardedResults, AreThePartnerSlotsWhoseMembersLieFartherApartThanTheDista
   for (const ForwardedResults* other : {&alone, &four}) {
     EXPECT_EQ(other->owner, fw.owner);
     EXPECT_EQ(other->near_slot, fw.near_slot);
+    EXPECT_EQ(other->near_owner, fw.near_owner);
     EXPECT_EQ(other->near_chunk_start, fw.near_chunk_start);
     EXPECT_EQ(other->far_chunk_start, fw.far_chunk_start);
     EXPECT_EQ(other->copy_slot, fw.copy_slot);
