@@ -52,6 +52,12 @@ struct AlignedAllocator {
 template <class T>
 using AlignedVector = std::vector<T, AlignedAllocator<T>>;
 
+// The memory a vector holds (its capacity), bytes.
+template <class V>
+std::size_t bytesOf(const V& v) {
+  return v.capacity() * sizeof(typename V::value_type);
+}
+
 // The same storage, but resize() leaves the new elements default-initialised
 // (for plain numbers and records: unwritten), for arrays that a parallel pass
 // then fills whole. A serial zero fill would make one thread take every fresh

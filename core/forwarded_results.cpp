@@ -8,11 +8,6 @@ namespace dem {
 
 namespace {
 
-template <class T>
-std::size_t bytesOf(const AlignedVector<T>& v) {
-  return v.capacity() * sizeof(T);
-}
-
 // Resizes v to `count`, with room for a little more: the next lists' counts
 // differ by a few, and a plain resize would double the room past them.
 template <class T>

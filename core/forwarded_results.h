@@ -51,7 +51,7 @@ struct ForwardedResults {
   AlignedVector<std::int32_t> near_slot;  // the partner entries not forwarded, in gather order
   // [near entry]: its particle less its chunk's first, so that the gather
   // need not read second[slot] to know whose sum an entry adds to (a load
-  // the sum's address then waits on): the 1M step 3-4 % faster for it.
+  // the sum's address then waits on): the 1M step 2-4 % faster for it.
   AlignedVector<std::uint8_t> near_owner;
   AlignedVector<std::int32_t> near_chunk_start;  // [chunk]: its particles' first in near_slot; one more at the end
   AlignedVector<std::int32_t> far_chunk_start;   // [chunk]: its particles' first forwarded entry; one more at the end

@@ -74,9 +74,10 @@ inline void findReachingRows(const std::int32_t* row, const std::int32_t* second
 // whose lines cost more than reading the slots where they lie.
 inline constexpr std::size_t kHandedResultsUpToParticles = 65536;
 // A step that forwards never hands over (fusedStep's may_hand_over); this
-// only keeps the default sizes from leaving a gap between the two.
+// only keeps the default sizes apart: up to 65,536 particles the threads
+// hand over, beyond it the step forwards.
 static_assert(kForwardFarResultsBeyondParticles >= kHandedResultsUpToParticles,
-              "the default sizes should hand over up to where forwarding begins");
+              "forwarding by default should begin where handing over ends");
 
 // One step's forces and motion; returns how far the particles moved
 // (PassDisplacement; the displacement since the force list's refresh only

@@ -546,13 +546,6 @@ double System::criticalTimeStep() const {
       law_);
 }
 
-namespace {
-template <class V>
-std::size_t bytesOf(const V& v) {
-  return v.capacity() * sizeof(typename V::value_type);
-}
-}  // namespace
-
 std::vector<MemoryPart> System::memoryBreakdown() const {
   const ParticleStore& store = particles_;
   std::size_t particle_columns = bytesOf(store.rawFlags()) + bytesOf(store.rawIds());
