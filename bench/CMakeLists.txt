@@ -8,6 +8,7 @@ add_executable(dem_bench
   bench_passes.cpp
   bench_size_ratio.cpp
   bench_forwarding.cpp
+  bench_rings.cpp
   bench_step.cpp
   bench_support.cpp
   bench_sweep.cpp

@@ -23,30 +23,20 @@ void forwardingRatioBenchmark(benchmark::State& state, std::int64_t n, std::int6
   System without = warmedUpSystem(sweepPacking(n), 0);
   System with = warmedUpSystem(sweepPacking(n), 0);
   without.setFarResultsForwarding(std::numeric_limits<std::size_t>::max(), kForwardDistance);
+  // Both keep their pair forces in the force list: forwarding alone (the
+  // rings, which need it, have ring_ratio).
+  without.setPairForcesKept(System::PairForces::EveryStep);
+  with.setPairForcesKept(System::PairForces::EveryStep);
   const double particles = static_cast<double>(with.particles().size());
-  const auto updates = [&] {
-    return without.refreshCount() + without.rebuildCount() + with.refreshCount() + with.rebuildCount();
-  };
-  std::vector<double> ratios, ns_without, ns_with;
-  without.step(), with.step();  // untimed: a list's first step finds what it forwards
-  for (auto _ : state) {
-    const std::uint64_t before = updates();
-    const double a = secondsOf([&] { without.step(); });
-    const double b = secondsOf([&] { with.step(); }) + secondsOf([&] { with.step(); });
-    const double a2 = secondsOf([&] { without.step(); });
-    if (updates() != before) continue;
-    ns_without.push_back(1e9 * (a + a2) / (2.0 * particles));
-    ns_with.push_back(1e9 * b / (2.0 * particles));
-    ratios.push_back(ns_with.back() / ns_without.back());
-  }
-  if (ratios.empty()) {
+  const PairedSteps paired = stepInPairs(state, without, with);
+  if (paired.ratio.empty()) {
     state.SkipWithError("every iteration updated the lists during a timed span");
     return;
   }
-  state.counters["forwarding_ratio"] = median(ratios);
-  state.counters["ns_without"] = median(ns_without);
-  state.counters["ns_with"] = median(ns_with);
-  state.counters["used"] = static_cast<double>(ratios.size());
+  state.counters["forwarding_ratio"] = median(paired.ratio);
+  state.counters["ns_without"] = median(paired.ns_a);
+  state.counters["ns_with"] = median(paired.ns_b);
+  state.counters["used"] = static_cast<double>(paired.ratio.size());
   state.counters["particles"] = particles;
   // What forwarding costs besides: its memory, and finding the entries again
   // (at every new force list), timed here on its own.

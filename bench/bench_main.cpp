@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   dem::bench::registerSweepBenchmarks();
   dem::bench::registerSizeRatioBenchmarks();
   dem::bench::registerForwardingBenchmarks();
+  dem::bench::registerRingBenchmarks();
   dem::bench::registerApparatusBenchmarks();
   dem::bench::registerMachineBenchmarks();
   benchmark::RunSpecifiedBenchmarks();

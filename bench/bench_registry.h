@@ -17,6 +17,7 @@ void registerPassBenchmarks();
 void registerSweepBenchmarks();
 void registerSizeRatioBenchmarks();
 void registerForwardingBenchmarks();
+void registerRingBenchmarks();
 void registerApparatusBenchmarks();
 void registerMachineBenchmarks();
 

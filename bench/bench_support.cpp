@@ -46,8 +46,27 @@ void useThreads(std::int64_t threads) { omp_set_num_threads(static_cast<int>(thr
 
 System warmedUpSystem(const Packing& packing, int warmup_steps) {
   System system = makeBenchSystem(packing);
+  system.setPairForcesKept(System::PairForces::WhenAsked);
   system.run(static_cast<std::uint64_t>(warmup_steps));
   return system;
+}
+
+PairedSteps stepInPairs(benchmark::State& state, System& a, System& b) {
+  const auto updates = [&] { return a.refreshCount() + a.rebuildCount() + b.refreshCount() + b.rebuildCount(); };
+  const double na = static_cast<double>(a.particles().size()), nb = static_cast<double>(b.particles().size());
+  PairedSteps out;
+  a.step(), b.step();  // untimed: a list's first step finds what it forwards
+  for (auto _ : state) {
+    const std::uint64_t before = updates();
+    const double a1 = secondsOf([&] { a.step(); });
+    const double b2 = secondsOf([&] { b.step(); }) + secondsOf([&] { b.step(); });
+    const double a2 = secondsOf([&] { a.step(); });
+    if (updates() != before) continue;
+    out.ns_a.push_back(1e9 * (a1 + a2) / (2.0 * na));
+    out.ns_b.push_back(1e9 * b2 / (2.0 * nb));
+    out.ratio.push_back(out.ns_b.back() / out.ns_a.back());
+  }
+  return out;
 }
 
 void setParticleCounters(benchmark::State& state, std::size_t particles, double loop_s,

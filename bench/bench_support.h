@@ -30,8 +30,21 @@ inline constexpr std::int64_t kSweepSizes[] = {2000, 8000, 32000, 128000, 512000
 void useThreads(std::int64_t threads);
 
 // A bench system that has run `warmup_steps` steps, so velocities and
-// histories are those of a running packing rather than of rest.
+// histories are those of a running packing rather than of rest. It steps as
+// a simulation does between its measurements: no one reads a step's pair
+// forces (System::PairForces::WhenAsked; up to 65,536 particles its steps
+// keep them anyway).
 System warmedUpSystem(const Packing& packing, int warmup_steps);
+
+// Steps `a` and `b` in turn (a, b, b, a) in each benchmark iteration, each
+// step timed; the iterations in which either updated its lists during a
+// timed span are left out. In pairs because on these VMs a step's cost
+// drifts by up to a factor of two within minutes (bench_size_ratio.cpp).
+struct PairedSteps {
+  std::vector<double> ns_a, ns_b;  // each used iteration's ns per particle-step
+  std::vector<double> ratio;       // b's over a's
+};
+PairedSteps stepInPairs(benchmark::State& state, System& a, System& b);
 
 // The wall-clock time body() takes, s.
 template <class Body>

@@ -18,8 +18,8 @@ void sizeTo(AlignedVector<T>& v, std::size_t count) {
 
 }  // namespace
 
-void ForwardedResults::find(const PairList& list, std::size_t n, std::size_t g) {
-  list_serial = list.serial, particles = n, distance = g;
+void ForwardedResults::find(const PairList& list, std::size_t n, std::size_t g, std::size_t ring, std::size_t reach) {
+  list_serial = list.serial, particles = n, distance = g, ring_slots = ring, ring_reach = reach, ring_fits = false;
   if (n == 0) {
     near_slot.clear(), near_owner.clear(), owner.clear(), result.clear(), copy_slot.clear(), copy_entry.clear();
     near_chunk_start.assign(1, 0), far_chunk_start.assign(1, 0), copy_chunk_start.assign(1, 0);
@@ -32,11 +32,30 @@ void ForwardedResults::find(const PairList& list, std::size_t n, std::size_t g) 
   const std::int32_t* partner_slot = list.partner_slot.data();
   const auto chunks = static_cast<std::size_t>(chunkCount(n));
   const auto chunkEnd = [n](std::size_t c) { return std::min(n, (c + 1) * kChunkSize); };
-  // Whether slot k's members lie more than g apart. Its partner entry then
-  // lies among the first of its second member's (their slots ascend, and so
-  // do their first members). The entries and slots are sorted out without
-  // branches on it, as the counts per particle are random.
-  const auto forwards = [&](std::int32_t k) { return static_cast<std::size_t>(second[k] - first[k]) > g; };
+  // The newest slot the pair pass may have written when particle j gathers
+  // lies below this (result_rings.h).
+  const auto reachOf = [row, n, reach](std::int32_t j) {
+    return row[std::min(n, static_cast<std::size_t>(j) + reach)];
+  };
+  // Whether slot k's members lie more than g apart, or a ring could have
+  // overwritten it. Its partner entry then lies among the first of its
+  // second member's (their slots ascend, and so do their first members, and
+  // the ring's criterion holds below a slot of that particle's). The entries
+  // and slots are sorted out without branches on it, as the counts per
+  // particle are random.
+  const auto forwards = [&](std::int32_t k) {
+    const bool apart = static_cast<std::size_t>(second[k] - first[k]) > g;
+    const bool past_ring = ring > 0 && static_cast<std::size_t>(reachOf(second[k]) - k) > ring;
+    return apart || past_ring;
+  };
+  if (ring > 0) {
+    // Own slots are read from the ring as they are: each row's first must last.
+    std::size_t longest = 0;
+#pragma omp parallel for schedule(static) reduction(max : longest)
+    for (std::size_t j = 0; j < n; ++j)
+      longest = std::max(longest, static_cast<std::size_t>(reachOf(static_cast<std::int32_t>(j)) - row[j]));
+    ring_fits = longest <= ring;
+  }
   // Counts of each chunk's particles' entries (partner entries) or slots
   // (rows) forwarded, then their sums: where each chunk's go. The same arrays
   // on any number of threads.
@@ -106,11 +125,12 @@ void ForwardedResults::find(const PairList& list, std::size_t n, std::size_t g) 
   }
 }
 
-void ForwardedResults::copyFrom(const PairResult* results, std::int32_t from, std::int32_t to) {
+void ForwardedResults::copyFrom(const PairResult* results, std::int32_t from, std::int32_t to, std::size_t mask) {
   const std::int32_t* begin = copy_slot.data();
   const std::int32_t* end = begin + copy_slot.size();
   for (const std::int32_t* c = std::lower_bound(begin, end, from); c != end && *c < to; ++c)
-    result[static_cast<std::size_t>(copy_entry[static_cast<std::size_t>(c - begin)])] = results[*c];
+    result[static_cast<std::size_t>(copy_entry[static_cast<std::size_t>(c - begin)])] =
+        results[static_cast<std::size_t>(*c) & mask];
 }
 
 std::size_t ForwardedResults::bytes() const {

@@ -14,11 +14,12 @@
 // forwarded to their gather"): the 1M step 5-7 % faster on 1 and 2 threads.
 //
 // The entries forwarded are the partner entries whose slot's members lie more
-// than `distance` apart in the store. For each particle those are the first
-// of its partner entries (its partner slots ascend, and so do their first
-// members), so the gather sums the forwarded copies and then the rest, each
-// particle's in the order of SlotView::accumulate: the same bits. The copies
-// are bitwise.
+// than `distance` apart in the store, and, for a step that keeps its results
+// in rings (result_rings.h), those whose slot the ring could have overwritten
+// by the time of their gather. For each particle those are the first of its
+// partner entries (its partner slots ascend, and so do their first members),
+// so the gather sums the forwarded copies and then the rest, each particle's
+// in the order of SlotView::accumulate: the same bits. The copies are bitwise.
 #pragma once
 
 #include <cstddef>
@@ -47,7 +48,10 @@ static_assert(kChunkSize <= 256, "a near entry's particle is a byte past its chu
 
 struct ForwardedResults {
   std::uint64_t list_serial = 0;  // PairList::serial the entries were found in (0: none)
-  std::size_t particles = 0, distance = 0;
+  std::size_t particles = 0, distance = 0, ring_slots = 0, ring_reach = 0;
+  // Whether every particle's own slots stay in a ring of ring_slots until its
+  // gather (result_rings.h); the step keeps its results in the list if not.
+  bool ring_fits = false;
   AlignedVector<std::int32_t> near_slot;  // the partner entries not forwarded, in gather order
   // [near entry]: its particle less its chunk's first, so that the gather
   // need not read second[slot] to know whose sum an entry adds to (a load
@@ -62,16 +66,20 @@ struct ForwardedResults {
   // Each chunk of rows' first in copy_slot (find()'s scratch).
   AlignedVector<std::int32_t> copy_chunk_start;
 
-  bool foundFor(std::uint64_t serial, std::size_t n, std::size_t g) const {
-    return list_serial == serial && particles == n && distance == g;
+  bool foundFor(std::uint64_t serial, std::size_t n, std::size_t g, std::size_t ring = 0, std::size_t reach = 0) const {
+    return list_serial == serial && particles == n && distance == g && ring_slots == ring && ring_reach == reach;
   }
 
   // The entries of `list` (of n particles) whose slot's members lie more
-  // than g apart. Keeps its arrays' room for the next list.
-  void find(const PairList& list, std::size_t n, std::size_t g);
+  // than g apart, or, with `ring` (slots; 0: none), whose slot lies more
+  // than `ring` slots below row_start[j + reach] for their particle j (so
+  // that a ring of that many slots, and a pair pass at most `reach` rows
+  // past j, keep the others: result_rings.h). Keeps its arrays' room for the next list.
+  void find(const PairList& list, std::size_t n, std::size_t g, std::size_t ring = 0, std::size_t reach = 0);
 
-  // Copies the results of the forwarded slots in [from, to).
-  void copyFrom(const PairResult* results, std::int32_t from, std::int32_t to);
+  // Copies the results of the forwarded slots in [from, to), slot k's from
+  // results[k & mask] (a ring's mask, or all ones for the force list).
+  void copyFrom(const PairResult* results, std::int32_t from, std::int32_t to, std::size_t mask = ~std::size_t{0});
 
   // What the gather reads (SlotView::forwarded points at one).
   ForwardedEntries view() const {

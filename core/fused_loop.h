@@ -10,6 +10,7 @@
 #include "forwarded_results.h"
 #include "handed_results.h"
 #include "parallel.h"
+#include "result_rings.h"
 #include "timed_choice.h"
 
 namespace dem {
@@ -60,6 +61,10 @@ struct FusedLoop {
   ForwardedResults forwarded;
   std::size_t forward_beyond_particles = kForwardFarResultsBeyondParticles;
   std::size_t forward_distance = kForwardDistance;
+  // Where a step that need not keep its results keeps them (result_rings.h),
+  // and whether the last call left them in the force list.
+  ResultRings rings;
+  bool results_in_list = true;
 
   void prepare(int threads) {
     const auto count = static_cast<std::size_t>(threads);

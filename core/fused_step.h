@@ -17,7 +17,10 @@
 //
 // The bits are those of the two passes: every pair and every particle is
 // computed by the same kernels, each particle's slots summed in the same
-// order; only when each is computed changes.
+// order; only when each is computed changes. Beyond
+// kForwardFarResultsBeyondParticles the results of far pairs are forwarded
+// (forwarded_results.h), and a step whose results no one reads afterwards
+// keeps them in rings (result_rings.h): where each is read from changes.
 #pragma once
 
 #include <omp.h>
@@ -34,6 +37,7 @@
 #include "pair_forces.h"
 #include "parallel.h"
 #include "particle_update.h"
+#include "result_rings.h"
 
 namespace dem {
 
@@ -81,11 +85,13 @@ static_assert(kForwardFarResultsBeyondParticles >= kHandedResultsUpToParticles,
 
 // One step's forces and motion; returns how far the particles moved
 // (PassDisplacement; the displacement since the force list's refresh only
-// when `measure_displacement`).
+// when `measure_displacement`). Without `keep_results` the step may leave
+// its pair results in rings instead of the force list (result_rings.h);
+// loop.results_in_list then says whether it did.
 template <class Law>
 PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span<const Wall> walls, PairList& pairs,
                            WallContactList& wall_contacts, const BuildPositions& built_at, ParticleStore& p,
-                           FusedLoop& loop, bool measure_displacement = true) {
+                           FusedLoop& loop, bool measure_displacement = true, bool keep_results = true) {
   const auto pv = detail::pairKernelView<Law::kHistorySize>(p, pairs);
   const detail::ParticleKernelView v = detail::particleKernelView(pairs, built_at, p, measure_displacement);
   const std::int32_t* row = pairs.row_start.data();
@@ -103,10 +109,16 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
   const bool forward = n > loop.forward_beyond_particles;
   if (!forward) {
     if (loop.forwarded.list_serial != 0) loop.forwarded.release();
-  } else if (!loop.forwarded.foundFor(pairs.serial, n, loop.forward_distance)) {
-    loop.forwarded.find(pairs, n, loop.forward_distance);
+    if (!loop.rings.ring.empty()) loop.rings.release();
+  } else if (!loop.forwarded.foundFor(pairs.serial, n, loop.forward_distance, loop.rings.slots,
+                                      loop.rings.reachRows())) {
+    loop.forwarded.find(pairs, n, loop.forward_distance, loop.rings.slots, loop.rings.reachRows());
   }
   const ForwardedEntries forwarded_entries = loop.forwarded.view();
+  // The results in rings where no one reads them after the step and the list allows.
+  const bool use_rings = forward && !keep_results && loop.forwarded.ring_fits;
+  if (use_rings) loop.rings.prepare(threads);
+  loop.results_in_list = !use_rings;
   // Handed over where the size allows and the last trial found it faster
   // (FusedLoop::hand_over); the copies are kept while not. Both read a
   // particle's first partner entries from copies: a step does one or the other.
@@ -127,12 +139,24 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     const std::size_t blocks = (range_end - range_begin + kBlockSize - 1) / kBlockSize;
     const auto blockBegin = [&](std::size_t b) { return range_begin + b * kBlockSize; };
     const auto blockEnd = [&](std::size_t b) { return std::min(range_end, blockBegin(b) + kBlockSize); };
-    const auto pairRows = [&](std::size_t begin, std::size_t end) {
+    // The thread's results go to its ring, or to the force list.
+    auto ring_pv = pv;
+    if (use_rings)
+      ring_pv.out = loop.rings.ring[static_cast<std::size_t>(t)].data(), ring_pv.out_mask = loop.rings.mask();
+    const auto pairRowsInto = [&](const auto& view, std::size_t begin, std::size_t end) {
       if (begin >= end) return;
-      detail::pairBlock(law, pv, motion.dt, static_cast<std::size_t>(row[begin]), static_cast<std::size_t>(row[end]));
+      detail::pairBlock(law, view, motion.dt, static_cast<std::size_t>(row[begin]), static_cast<std::size_t>(row[end]));
       // Copied while in cache; rows reaching a later thread's particles are
       // copied before the sign that they are done.
-      if (forward) loop.forwarded.copyFrom(pv.out, row[begin], row[end]);
+      if (forward) loop.forwarded.copyFrom(view.out, row[begin], row[end], view.out_mask);
+    };
+    const auto pairRows = [&](std::size_t begin, std::size_t end) { pairRowsInto(ring_pv, begin, end); };
+    // The reaching rows' results went to the force list, where later threads
+    // read them; the ring gets them when the block's other rows get theirs.
+    const auto ringCopy = [&](std::size_t begin, std::size_t end) {
+      if (!use_rings) return;
+      for (std::int32_t k = row[begin]; k < row[end]; ++k)
+        ring_pv.out[static_cast<std::size_t>(k) & ring_pv.out_mask] = pv.out[k];
     };
 
     // First the rows reaching a later thread's particles (the last thread has none).
@@ -159,7 +183,7 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
       handed.find(pairs.slots(), pairs.serial, range_begin, range_end);
     }
     sign(loop.found[static_cast<std::size_t>(t)]);
-    for (const auto& [begin, end] : early) pairRows(begin, end);
+    for (const auto& [begin, end] : early) pairRowsInto(pv, begin, end);
     // Their results to every later thread that gathers them, then the sign
     // that they and the reaching rows are done (a release: the copies are
     // seen before it).
@@ -188,6 +212,12 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
       // far (as in the pairs that timed it, docs/performance.md).
       own_view.slots.forwarded = &forwarded_entries;
       own_view.segmented_slot_sums = true, own_view.partner_prefetch_entries = 0;
+      if (use_rings) {
+        own_view.slots.ring = ring_pv.out, own_view.slots.ring_mask = ring_pv.out_mask;
+        // Near slots of earlier threads (in the list) lie within the forwarding distance.
+        own_view.slots.ring_low = row[range_begin];
+        own_view.slots.ring_low_reach = t == 0 ? 0 : range_begin + std::min(n, loop.forward_distance);
+      }
     }
     bool may_move = t == 0;
     PassDisplacement travel;
@@ -195,12 +225,15 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     std::size_t pairs_next = 0, move_next = 0;
     while (move_next < blocks) {
       if (!may_move) may_move = earlierDone();
-      if (pairs_next < blocks && (pairs_next == move_next || !may_move)) {
+      // With rings the pair pass runs at most run_ahead_blocks ahead (result_rings.h).
+      const bool may_run_ahead = !may_move && (!use_rings || pairs_next - move_next < loop.rings.run_ahead_blocks);
+      if (pairs_next < blocks && (pairs_next == move_next || may_run_ahead)) {
         // The block's rows not computed early.
         const std::size_t begin = blockBegin(pairs_next), end = blockEnd(pairs_next);
         std::size_t from = begin;
         while (next_early != early.end() && next_early->first < end) {
           pairRows(from, std::max(from, next_early->first));
+          ringCopy(std::max(from, next_early->first), std::max(from, std::min(end, next_early->second)));
           from = std::max(from, std::min(end, next_early->second));
           if (next_early->second > end) break;  // the run goes on into the next block
           ++next_early;

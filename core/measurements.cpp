@@ -8,6 +8,7 @@
 namespace dem {
 
 void requireCurrentLists(const System& system);
+void requirePairForces(const System& system);
 
 namespace {
 
@@ -75,8 +76,17 @@ void requireCurrentLists(const System& system) {
     throw std::logic_error("measurement on stale neighbour lists: call computeForces() or step() first");
 }
 
-Eigen::Matrix3d averageStress(const System& system, const Region& region) {
+// For the measurements that read the pair forces of the last step.
+void requirePairForces(const System& system) {
   requireCurrentLists(system);
+  if (!system.pairForcesCurrent())
+    throw std::logic_error(
+        "measurement of pair forces the last step did not keep (System::PairForces::WhenAsked): call "
+        "keepPairForcesOfNextStep() before that step, or computeForces()");
+}
+
+Eigen::Matrix3d averageStress(const System& system, const Region& region) {
+  requirePairForces(system);
   const ParticleStore& p = system.particles();
   const PairList& pairs = system.pairs();
   const WallContactList& wc = system.wallContacts();
@@ -140,7 +150,7 @@ double porosity(const System& system, const Region& region) {
 }
 
 Coordination coordination(const System& system) {
-  requireCurrentLists(system);
+  requirePairForces(system);
   const ParticleStore& p = system.particles();
   const PairList& pairs = system.pairs();
   const WallContactList& wc = system.wallContacts();
@@ -174,7 +184,7 @@ Coordination coordination(const System& system) {
 }
 
 Eigen::Matrix3d fabricTensor(const System& system) {
-  requireCurrentLists(system);
+  requirePairForces(system);
   const ParticleStore& p = system.particles();
   const PairList& pairs = system.pairs();
   Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
@@ -205,7 +215,7 @@ double kineticEnergy(const System& system) {
 }
 
 Eigen::Vector3d netForce(const System& system, std::size_t i) {
-  requireCurrentLists(system);
+  requirePairForces(system);
   const ParticleStore& p = system.particles();
   const Eigen::Vector3d body = p.mass()[i] * system.params().gravity;
   double f[3] = {body.x(), body.y(), body.z()}, arm[3] = {0.0, 0.0, 0.0};
@@ -218,14 +228,14 @@ Eigen::Vector3d netForce(const System& system, std::size_t i) {
 }
 
 Eigen::Vector3d pairTorque(const System& system, std::size_t i) {
-  requireCurrentLists(system);
+  requirePairForces(system);
   double f[3] = {0.0, 0.0, 0.0}, arm[3] = {0.0, 0.0, 0.0};
   system.pairs().slots().accumulate(i, f, arm);
   return system.particles().radius()[i] * Eigen::Vector3d(arm[0], arm[1], arm[2]);
 }
 
 double unbalancedForceRatio(const System& system) {
-  requireCurrentLists(system);
+  requirePairForces(system);
   const ParticleStore& p = system.particles();
   const PairList& pairs = system.pairs();
   const WallContactList& wc = system.wallContacts();

@@ -27,7 +27,10 @@ struct PairKernelView {
   const double *pos, *vel, *spin;  // (x, y, z, r), (vx, vy, vz, 1/m), (wx, wy, wz, 1/I)
   const std::int32_t *first, *second;
   double* hist[kHistory];
+  // Slot k's result goes to out[k & out_mask]: the force list (all ones), or
+  // a thread's ring of the fused step (result_rings.h).
   PairResult* out;
+  std::size_t out_mask = ~std::size_t{0};
 };
 
 // Pairs per chunk: the chunk's unpacked inputs (12 doubles a pair) stay in L1.
@@ -209,8 +212,10 @@ template <class Law>
     }
     unpackPairs(v, v.first + chunk, v.second + chunk, n, in);
     // A full chunk works in its own slots, a short one in `part`; both
-    // through one call, so that they run the very same instructions.
-    const bool full = n == kPairChunk;
+    // through one call, so that they run the very same instructions. So does
+    // a chunk that would wrap around the end of a ring.
+    const std::size_t at = chunk & v.out_mask;
+    const bool full = n == kPairChunk && at + (n - 1) == ((chunk + n - 1) & v.out_mask);
     const std::size_t lanes = wholeGroups(n);
     if (!full) {
       for (std::size_t m = 0; m < lanes; ++m) {
@@ -219,12 +224,12 @@ template <class Law>
       }
     }
     chunkForces(law, dt, in, lanes, full ? h0 + chunk : part.h0, full ? h1 + chunk : part.h1,
-                full ? h2 + chunk : part.h2, full ? v.out + chunk : part.out);
+                full ? h2 + chunk : part.h2, full ? v.out + at : part.out);
     if (!full) {
       for (std::size_t m = 0; m < n; ++m) {
         const std::size_t k = chunk + m;
         h0[k] = part.h0[m], h1[k] = part.h1[m], h2[k] = part.h2[m];
-        v.out[k] = part.out[m];
+        v.out[k & v.out_mask] = part.out[m];
       }
     }
   }

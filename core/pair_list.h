@@ -62,6 +62,14 @@ struct SlotView {
   // With `forwarded`, the segmented gather (slot_sums.h) reads the partner
   // entries from there instead; accumulate() does not.
   const ForwardedEntries* forwarded = nullptr;
+  // With `forwarded`, the fused step's own and near slot results: slot k's at
+  // ring[k & ring_mask] (a thread's ring, result_rings.h; or `slot`, mask all
+  // ones), but slots below ring_low (earlier threads' rows) in `slot`; only
+  // the particles below ring_low_reach may read those.
+  const PairResult* ring = nullptr;
+  std::size_t ring_mask = ~std::size_t{0};
+  std::int32_t ring_low = 0;
+  std::size_t ring_low_reach = 0;
 
   // Where partner slot k's result is read, given the next handed copy h;
   // moves h on past it if it was handed. A select, not a branch: a

@@ -61,16 +61,18 @@ inline void prefetchPartnerSlot(const SlotView& v, std::size_t q) {
 }
 
 // For q in [from, to): adds (or, kPartner, subtracts the force and adds the
-// arm of) the result results[slot_of(q)] to the sum of particle owner_of(q) -
-// begin; a partner slot read where SlotView::partnerResult says. With kPrefetch (partner
+// arm of) the result results[slot_of(q) & mask] to the sum of particle
+// owner_of(q) - begin; a partner slot read where SlotView::partnerResult says
+// (kHanded), or, kLowFromList, one below v.ring_low from v.slot. With kPrefetch (partner
 // entries only) it asks for the slot kPartnerPrefetchDistance entries on, below
 // entry `prefetch_before`. Entries of one particle are consecutive. Always
 // inlined (as is its caller's lambda): once system.cpp also held the waves
 // of steps, g++ 12 left the prefetching variant out of line.
-template <bool kPartner, bool kHanded, bool kPrefetch, class SlotOf, class OwnerOf>
+template <bool kPartner, bool kHanded, bool kPrefetch, bool kLowFromList = false, class SlotOf, class OwnerOf>
 [[gnu::always_inline]] inline void addSlotsToSums(const SlotView& v, const PairResult* results, std::size_t from,
                                                   std::size_t to, SlotOf slot_of, OwnerOf owner_of, std::size_t begin,
-                                                  BlockSlotSums& out, std::size_t prefetch_before = 0) {
+                                                  BlockSlotSums& out, std::size_t prefetch_before = 0,
+                                                  std::size_t mask = ~std::size_t{0}) {
   // The second member's force lanes change sign (an exact flip of the sign
   // bit, off the chain of additions); its arm lane does not.
   const RecordMask sign_bits = kPartner ? RecordMask{INT64_MIN, INT64_MIN, INT64_MIN, 0} : RecordMask{};
@@ -81,7 +83,9 @@ template <bool kPartner, bool kHanded, bool kPrefetch, class SlotOf, class Owner
     if constexpr (kPrefetch) prefetchPartnerSlot(v, std::min(q + kPartnerPrefetchDistance, prefetch_before - 1));
     const std::int32_t k = slot_of(q);
     // force[3] then arm[3], contiguous
-    const double* r = kHanded ? v.partnerResult(k, h)->force : results[k].force;
+    const PairResult* at = results + (static_cast<std::size_t>(k) & mask);
+    if constexpr (kLowFromList) at = k < v.ring_low ? v.slot + k : at;
+    const double* r = kHanded ? v.partnerResult(k, h)->force : at->force;
     double* s = out.sum(static_cast<std::size_t>(owner_of(q)) - begin);
     storeRecord(s, loadRecord(s) + reinterpret_cast<Record>(reinterpret_cast<RecordMask>(loadRecord(r)) ^ sign_bits));
     storeHalfRecord(s + 4, loadHalfRecord(s + 4) + loadHalfRecord(r + 4));
@@ -104,10 +108,19 @@ template <bool kPartner, bool kHanded, bool kPrefetch, class SlotOf, class Owner
 [[gnu::always_inline]] inline void sumSlotsOfBlock(const SlotView& v, std::size_t begin, std::size_t end,
                                                    BlockSlotSums& out, std::size_t partner_entries = 0) {
   const auto at = [](const std::int32_t* offsets, std::size_t i) { return static_cast<std::size_t>(offsets[i]); };
-  // Own slots: slot q belongs to first[q].
-  detail::addSlotsToSums<false, false, false>(
-      v, v.slot, at(v.row, begin), at(v.row, end), [](std::size_t q) { return static_cast<std::int32_t>(q); },
-      [&v](std::size_t q) { return v.first[q]; }, begin, out);
+  // Own slots: slot q belongs to first[q]. With forwarding, in the ring
+  // (a call of its own: the mask costs the race's step nothing).
+  const bool ring = v.forwarded && v.ring;
+  const auto own = [&](const PairResult* results, std::size_t mask) __attribute__((always_inline)) {
+    detail::addSlotsToSums<false, false, false>(
+        v, results, at(v.row, begin), at(v.row, end), [](std::size_t q) { return static_cast<std::int32_t>(q); },
+        [&v](std::size_t q) { return v.first[q]; }, begin, out, 0, mask);
+  };
+  if (ring) {
+    own(v.ring, v.ring_mask);
+  } else {
+    own(v.slot, ~std::size_t{0});
+  }
   if (v.forwarded) {
     // The forwarded copies of the chunk's particles, then their other partner
     // slots: for each particle the order of its partner entries.
@@ -121,10 +134,20 @@ template <bool kPartner, bool kHanded, bool kPrefetch, class SlotOf, class Owner
         v, fw.result, at(fw.far_chunk_start, chunk), at(fw.far_chunk_start, chunk + 1),
         [](std::size_t e) { return static_cast<std::int32_t>(e); }, [&fw](std::size_t e) { return fw.owner[e]; }, begin,
         out);
-    detail::addSlotsToSums<true, false, false>(
-        v, v.slot, at(fw.near_chunk_start, chunk), at(fw.near_chunk_start, chunk + 1),
-        [&fw](std::size_t q) { return fw.near_slot[q]; },
-        [&fw, begin](std::size_t q) { return begin + fw.near_owner[q]; }, begin, out);
+    // The near slots: in the ring, or, for the particles that may read earlier
+    // threads' slots, below ring_low in the force list.
+    const auto near = [&]<bool kLowFromList>() __attribute__((always_inline)) {
+      detail::addSlotsToSums<true, false, false, kLowFromList>(
+          v, ring ? v.ring : v.slot, at(fw.near_chunk_start, chunk), at(fw.near_chunk_start, chunk + 1),
+          [&fw](std::size_t q) { return fw.near_slot[q]; },
+          [&fw, begin](std::size_t q) { return begin + fw.near_owner[q]; }, begin, out, 0,
+          ring ? v.ring_mask : ~std::size_t{0});
+    };
+    if (ring && begin < v.ring_low_reach) {
+      near.template operator()<true>();
+    } else {
+      near.template operator()<false>();
+    }
     return;
   }
   // Partner slots: entry q is the slot partner_slot[q], whose second member owns it.

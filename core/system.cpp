@@ -328,16 +328,22 @@ void System::step() {
   keepCellOrder();
   updateNeighbours();
   const bool measure = stepMeasuresDisplacement();
+  const bool keep_pair_forces = pair_forces_kept_ == PairForces::EveryStep || pair_forces_asked_;
+  pair_forces_current_ = false;  // until the step has computed them
+  const bool fused = fusedPasses();
   const PassDisplacement travel = std::visit(
       [&](const auto& law) {
-        if (fusedPasses())
-          return fusedStep(law, motion_, walls_, pairs_, wall_contacts_, built_at_, particles_, fused_loop_, measure);
+        if (fused)
+          return fusedStep(law, motion_, walls_, pairs_, wall_contacts_, built_at_, particles_, fused_loop_, measure,
+                           keep_pair_forces);
         computePairForces(law, particles_, pairs_, motion_.dt, &pair_loop_);
         return updateParticles(law, motion_, walls_, pairs_, wall_contacts_, built_at_, particles_, measure,
                                &particle_loop_);
       },
       law_);
   recordTravel(travel, measure);
+  pair_forces_current_ = !fused || fused_loop_.results_in_list;
+  pair_forces_asked_ = false;
   reduceWallForces();
   for (Wall& w : walls_) w.advance(motion_.dt);
   if (may_go_alone) team_choice_.record(steps_, omp_get_wtime() - start);
@@ -442,6 +448,7 @@ void System::stepWave() {
   }
   steps_ += kWaveSteps;
   ++waves_;
+  pair_forces_current_ = true, pair_forces_asked_ = false;  // a wave's fronts write the force list
   updates_in_waves_ += static_cast<std::uint64_t>(outcome.updates);
 }
 
@@ -486,7 +493,16 @@ void System::computeForces() {
       law_);
   pairs_.history = pair_history;
   wall_contacts_.history = wall_history;
+  pair_forces_current_ = true;
   reduceWallForces();
+}
+
+void System::setResultRings(std::size_t slots, std::size_t run_ahead_blocks) {
+  if (slots == 0 || (slots & (slots - 1)) != 0)
+    throw std::invalid_argument("result ring slots: " + std::to_string(slots) + " is not a power of 2");
+  if (run_ahead_blocks == 0) throw std::invalid_argument("result rings: the pair pass runs at least one block ahead");
+  fused_loop_.rings.release();
+  fused_loop_.rings.slots = slots, fused_loop_.rings.run_ahead_blocks = run_ahead_blocks;
 }
 
 double System::criticalTimeStep() const {
@@ -560,6 +576,7 @@ std::vector<MemoryPart> System::memoryBreakdown() const {
   std::size_t handed_results = 0;
   for (const HandedResults& h : fused_loop_.handed) handed_results += bytesOf(h.slot) + bytesOf(h.result);
   const std::size_t forwarded_results = fused_loop_.forwarded.bytes();
+  const std::size_t result_rings = fused_loop_.rings.bytes();
   for (int c = 0; c < 3; ++c) {
     wall_contacts += bytesOf(wall_contacts_.force[c]) + bytesOf(wall_contacts_.moment[c]);
     positions_at_builds += bytesOf(built_at_.search[c]) + bytesOf(built_at_.refresh_offset[c]);
@@ -576,6 +593,7 @@ std::vector<MemoryPart> System::memoryBreakdown() const {
       {"index_at_build", bytesOf(index_at_build_)},
       {"handed_results", handed_results},
       {"forwarded_results", forwarded_results},
+      {"result_rings", result_rings},
   };
 }
 

@@ -146,6 +146,22 @@ class System {
     fused_loop_.forward_beyond_particles = beyond_particles;
     fused_loop_.forward_distance = distance;
   }
+  // Which steps leave their pair forces in the force list (PairList::result),
+  // where measurements and outputs read them: every step (the default), or,
+  // WhenAsked, the steps after keepPairForcesOfNextStep() and those that keep
+  // them anyway; the others, when they forward far results (above), keep
+  // them in rings of slots that stay in cache (result_rings.h): the 1M step
+  // 13-14 % faster. The same bits either way. A measurement that reads pair
+  // forces which the last step did not keep throws (pairForcesCurrent).
+  enum class PairForces { EveryStep, WhenAsked };
+  void setPairForcesKept(PairForces kept) { pair_forces_kept_ = kept; }
+  void keepPairForcesOfNextStep() { pair_forces_asked_ = true; }
+  // Whether the force list holds the pair forces of the last step (or of computeForces).
+  bool pairForcesCurrent() const { return pair_forces_current_; }
+  // The slots in each thread's ring (a power of 2) and the blocks its pair
+  // pass may run ahead (result_rings.h), for tests that reach the rings'
+  // bounds in small systems.
+  void setResultRings(std::size_t slots, std::size_t run_ahead_blocks);
   // The step measures the particles' displacement since the force list's
   // refresh only when a bound of it could reach what the lists allow
   // (displacement_watch.h), or at every step. The same bits either way.
@@ -347,6 +363,9 @@ class System {
   std::uint64_t rebuilds_ = 0;
   std::uint64_t refreshes_ = 0;
   DisplacementWatch watch_ = DisplacementWatch::Bounded;  // a choice of work, not state: same bits either way
+  PairForces pair_forces_kept_ = PairForces::EveryStep;   // a choice of work, not state: same bits either way
+  bool pair_forces_asked_ = false;                        // keepPairForcesOfNextStep() since the last step
+  bool pair_forces_current_ = true;                       // see pairForcesCurrent
   std::uint64_t displacement_measures_ = 0;               // not state: a count for benchmarks and tests
 };
 

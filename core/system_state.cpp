@@ -12,12 +12,14 @@ namespace dem {
 
 namespace {
 
-constexpr std::uint32_t kSystemStateVersion = 6;  // 2: walls save their stack id; 3: the two-level neighbour lists;
+constexpr std::uint32_t kSystemStateVersion = 7;  // 2: walls save their stack id; 3: the two-level neighbour lists;
                                                   // 4: no force, torque or inertia columns, float refresh
                                                   //    offsets, no candidates.first, index_at_build may be empty;
                                                   // 5: wall candidates, walls' travel since the refresh and
                                                   //    the least clearance of their candidates left out;
-                                                  // 6: params.layered_cells
+                                                  // 6: params.layered_cells;
+                                                  // 7: whether the force list holds the last step's
+                                                  //    pair forces, and whether the next step keeps them
 // More history columns than any law could have: anything above is damage.
 constexpr std::uint64_t kMaxHistoryColumns = 64;
 
@@ -44,10 +46,12 @@ static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save 
 // nor displacement_known_, step_travel_, watch_ and displacement_measures_:
 // when the step measures the displacement changes no bit (displacement_watch.h);
 // nor team_choice_ and steps_alone_: the team a step runs on changes no bit;
+// nor pair_forces_kept_, a choice of where the steps leave their results (the
+// rings are the fused step's, like the forwarded results: not saved);
 // nor wave_schedule_, waves_, updates_in_waves_, searches_in_waves_, wave_reach_ and
 // wave_reach_list_ (found again for a loaded list, which has a new serial): a wave gives the bits of its
 // steps one at a time (step_wave.h).)
-static_assert(sizeof(System) == 2368,
+static_assert(sizeof(System) == 2448,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 
@@ -69,6 +73,8 @@ struct Clock {
   double max_displacement2 = 0.0;
   double travel_before_refresh = 0.0;
   bool rebuild_requested = true;
+  bool pair_forces_current = true;
+  bool pair_forces_asked = false;
 };
 
 // Saver and Loader share one list of fields per struct (the transfer*
@@ -170,6 +176,8 @@ void transferClock(IO& io, C& c) {
   io("neighbours.max_displacement2", c.max_displacement2);
   io("neighbours.travel_before_refresh", c.travel_before_refresh);
   io("neighbours.rebuild_requested", c.rebuild_requested);
+  io("pairs.forces_current", c.pair_forces_current);
+  io("pairs.forces_asked", c.pair_forces_asked);
 }
 
 template <class IO, class W>
@@ -416,7 +424,9 @@ void saveSystemState(const System& s, StateWriter& out) {
                     s.auto_dt_safety_,
                     s.max_displacement2_,
                     s.travel_before_refresh_,
-                    s.rebuild_requested_};
+                    s.rebuild_requested_,
+                    s.pair_forces_current_,
+                    s.pair_forces_asked_};
   transferClock(io, clock);
 
   out.write("walls.count", static_cast<std::uint64_t>(s.walls_.size()));
@@ -625,6 +635,8 @@ void loadSystemState(System& s, StateReader& in) {
   s.step_travel_ = std::numeric_limits<double>::infinity();
   s.travel_before_refresh_ = clock.travel_before_refresh;
   s.rebuild_requested_ = clock.rebuild_requested;
+  s.pair_forces_current_ = clock.pair_forces_current;
+  s.pair_forces_asked_ = clock.pair_forces_asked;
 }
 
 }  // namespace dem

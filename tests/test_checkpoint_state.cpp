@@ -9,7 +9,10 @@
 #include <functional>
 #include <limits>
 #include <sstream>
+#include <stdexcept>
+#include <string>
 
+#include "measurements.h"
 #include "state_stream.h"
 #include "system_state.h"
 #include "test_support.h"
@@ -767,4 +770,98 @@ TEST(CheckpointState, InconsistentContentIsRefusedBeforeItChangesTheSystem) {
                        "finite or exceeds the travel since the cell search (neighbours.travel_before_refresh)");
     EXPECT_EQ(s.stepCount(), 0u);
   }
+}
+
+// --- Pair forces kept when asked (System::PairForces::WhenAsked, result_rings.h)
+
+namespace {
+
+// The box, its fused step forwarding the results of slots more than 64
+// apart (as beyond 65,536 particles by default) and, when asked only,
+// keeping the others in rings of 2,048 slots.
+System buildForwardingBox(bool when_asked, bool with_particles = true) {
+  System s = buildBox(sandLaw(), with_particles);
+  s.setStepSchedule(System::StepSchedule::Fused);
+  s.setFarResultsForwarding(0, 64);
+  if (when_asked) {
+    s.setPairForcesKept(System::PairForces::WhenAsked);
+    s.setResultRings(2048, 1);
+  }
+  s.setTimeStep(1e-8);
+  return s;
+}
+
+bool throwsLogicErrorSaying(const std::function<void()>& f, const std::string& text) {
+  try {
+    f();
+  } catch (const std::logic_error& e) {
+    return std::string(e.what()).find(text) != std::string::npos;
+  }
+  return false;
+}
+
+}  // namespace
+
+// Steps not asked to keep their pair forces leave none to measure: the
+// measurements that read them throw, those that do not still work, and the
+// steps give the bits of steps that keep them. The step after
+// keepPairForcesOfNextStep() keeps them (their bits those of every step's),
+// and only that one; computeForces() gives the present ones.
+TEST(PairForcesKept, WhenAskedOnlyTheAskedStepsLeaveForcesToMeasure) {
+  System every = buildForwardingBox(false), asked = buildForwardingBox(true);
+  every.run(200), asked.run(200);
+  ASSERT_GT(every.pairs().size(), 2000u);
+  EXPECT_TRUE(every.pairForcesCurrent());
+  EXPECT_FALSE(asked.pairForcesCurrent());
+  const std::string advice = "keepPairForcesOfNextStep";
+  EXPECT_TRUE(throwsLogicErrorSaying([&] { netForce(asked, 0); }, advice));
+  EXPECT_TRUE(throwsLogicErrorSaying([&] { unbalancedForceRatio(asked); }, advice));
+  EXPECT_TRUE(throwsLogicErrorSaying([&] { coordination(asked); }, advice));
+  EXPECT_TRUE(throwsLogicErrorSaying([&] { fabricTensor(asked); }, advice));
+  EXPECT_GT(kineticEnergy(asked), 0.0);
+  asked.keepPairForcesOfNextStep();
+  every.step(), asked.step();
+  ASSERT_TRUE(asked.pairForcesCurrent());
+  for (std::size_t i = 0; i < every.particles().size(); ++i) {
+    const Eigen::Vector3d a = netForce(every, i), b = netForce(asked, i);
+    ASSERT_EQ(std::memcmp(a.data(), b.data(), sizeof(double) * 3), 0) << "particle " << i;
+  }
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(unbalancedForceRatio(every)),
+            std::bit_cast<std::uint64_t>(unbalancedForceRatio(asked)));
+  asked.step();
+  EXPECT_FALSE(asked.pairForcesCurrent()) << "a request is for one step";
+  asked.computeForces();
+  EXPECT_TRUE(asked.pairForcesCurrent());
+  EXPECT_NO_THROW(unbalancedForceRatio(asked));
+}
+
+// A system that does not forward (below 65,536 particles by default) keeps
+// its pair forces at every step, asked or not.
+TEST(PairForcesKept, WhenAskedAStepThatDoesNotForwardKeepsThemAnyway) {
+  System s = buildBox(sandLaw());
+  s.setPairForcesKept(System::PairForces::WhenAsked);
+  s.setTimeStep(1e-8);
+  s.run(20);
+  EXPECT_TRUE(s.pairForcesCurrent());
+  EXPECT_NO_THROW(unbalancedForceRatio(s));
+}
+
+// A checkpoint says whether its force list holds the last step's pair forces
+// and whether the next step is to keep them: a resumed run measures what the
+// uninterrupted one would.
+TEST(PairForcesKept, ACheckpointCarriesWhetherTheForcesAreCurrentAndAsked) {
+  System s = buildForwardingBox(true);
+  s.run(100);
+  ASSERT_FALSE(s.pairForcesCurrent());
+  System stale = buildForwardingBox(true, false);
+  loadFromString(stale, saveToString(s));
+  EXPECT_FALSE(stale.pairForcesCurrent());
+  EXPECT_TRUE(throwsLogicErrorSaying([&] { unbalancedForceRatio(stale); }, "keepPairForcesOfNextStep"));
+  s.keepPairForcesOfNextStep();
+  System resumed = buildForwardingBox(true, false);
+  loadFromString(resumed, saveToString(s));
+  s.step(), resumed.step();
+  EXPECT_TRUE(resumed.pairForcesCurrent()) << "the request was saved";
+  EXPECT_EQ(std::bit_cast<std::uint64_t>(unbalancedForceRatio(s)),
+            std::bit_cast<std::uint64_t>(unbalancedForceRatio(resumed)));
 }

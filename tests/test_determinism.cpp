@@ -4,6 +4,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <string>
 
 #include "fused_loop.h"
 #include "fused_step.h"
@@ -24,17 +25,32 @@ struct Snapshot {
   std::uint64_t rebuilds = 0;
   std::size_t handed_bytes = 0;     // what the fused step keeps of the results it hands between threads
   std::size_t forwarded_bytes = 0;  // and of the far results it forwards
+  std::size_t ring_bytes = 0;       // its rings of results (result_rings.h)
+  bool last_step_in_rings = false;  // the step before the last left its pair forces in the rings
+};
+
+// Where the fused step keeps the results of the steps that need not keep
+// them in the force list (result_rings.h): 0, in the list.
+struct Rings {
+  std::size_t slots = 0;
+  std::size_t run_ahead_blocks = 1;
 };
 
 // About 3400 frictional spheres in a box whose lid descends and shears, with
 // local damping (which turns any round-off difference into a sign flip).
 // With `forward_distance` > 0, the fused step forwards the results of the
-// slots whose members lie more than `forward_distance` apart, at any size.
-Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_distance = 0, int steps = 3000) {
+// slots whose members lie more than `forward_distance` apart, at any size;
+// with rings, every step but the last keeps its results in them.
+Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_distance = 0, int steps = 3000,
+                    Rings rings = {}) {
   omp_set_num_threads(threads);
   System s = makeSystem(sandLaw(), 2e-5, 0.7);
   s.setStepSchedule(fused_passes ? System::StepSchedule::Fused : System::StepSchedule::TwoPasses);
   if (forward_distance > 0) s.setFarResultsForwarding(0, forward_distance);
+  if (rings.slots > 0) {
+    s.setPairForcesKept(System::PairForces::WhenAsked);
+    s.setResultRings(rings.slots, rings.run_ahead_blocks);
+  }
   const int per_side = 15;
   const double r = 1e-4, squeeze = 0.002;
   addSqueezedLattice(s, per_side, r, squeeze, 0.002, 0.5, 99);
@@ -42,8 +58,11 @@ Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_
   s.walls()[5].velocity = Eigen::Vector3d(0.2, 0.0, -1.0);
   for (std::size_t i = 0; i < s.particles().size(); i += 3) s.particles().flags()[i] |= flag::kRotationLocked;
   s.setTimeStep(1e-8);
-  s.run(steps);
+  s.run(static_cast<std::uint64_t>(steps - 1));
   Snapshot snap;
+  snap.last_step_in_rings = !s.pairForcesCurrent();
+  s.keepPairForcesOfNextStep();
+  s.step();
   for (std::size_t c = 0; c < ParticleStore::kArrayCount; ++c) {
     const auto& col = s.particles().rawArray(c);
     snap.state.insert(snap.state.end(), col.begin(), col.end());
@@ -61,6 +80,8 @@ Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_
       snap.handed_bytes = part.bytes;
     else if (part.what == "forwarded_results")
       snap.forwarded_bytes = part.bytes;
+    else if (part.what == "result_rings")
+      snap.ring_bytes = part.bytes;
   omp_set_num_threads(omp_get_num_procs());
   return snap;
 }
@@ -129,6 +150,41 @@ TEST(Determinism, ForwardedFarResultsShortRunGivesTheBitsOfTwoPasses) {
   EXPECT_TRUE(bitwiseEqual(two_passes.state, forwarded.state));
   EXPECT_TRUE(bitwiseEqual(two_passes.forces, forwarded.forces));
   EXPECT_GT(forwarded.forwarded_bytes, 0u);
+}
+
+// The fused step keeping its results in rings of 2,048 slots (result_rings.h;
+// by default 65,536, and only beyond 65,536 particles), against the two
+// passes: the same bits on 1, 2 and 4 threads, the packing's 3,400 particles
+// about 9,000 slots, so that each ring wraps several times a step. Forwarded
+// by distance (64 apart) and then by the rings' bound alone (a distance no
+// pair reaches): the slots the rings would have overwritten by their gather
+// must be forwarded, the reaching rows' results read from the list by the
+// later threads and copied into the ring for the thread's own gathers.
+TEST(Determinism, ResultRingsGiveTheBitsOfTwoPasses) {
+  const Snapshot two_passes = runPacking(1, false);
+  ASSERT_GT(two_passes.rebuilds, 1u) << "the run should cross neighbour rebuilds (each finds the entries again)";
+  for (const std::size_t distance : {std::size_t{64}, std::size_t{1} << 30})
+    for (int threads : {1, 2, 4}) {
+      const Snapshot ringed = runPacking(threads, true, distance, 3000, Rings{2048, 1});
+      const std::string what = std::to_string(threads) + " threads, distance " + std::to_string(distance);
+      EXPECT_TRUE(ringed.last_step_in_rings) << what;
+      EXPECT_GT(ringed.ring_bytes, 0u) << what;
+      EXPECT_GT(ringed.forwarded_bytes, 0u) << what;
+      EXPECT_TRUE(bitwiseEqual(two_passes.state, ringed.state)) << what;
+      EXPECT_TRUE(bitwiseEqual(two_passes.forces, ringed.forces)) << what;
+      EXPECT_TRUE(bitwiseEqual(two_passes.wall_forces, ringed.wall_forces)) << what;
+    }
+}
+
+// The same, short, for the sanitizer build.
+TEST(Determinism, ResultRingsShortRunGivesTheBitsOfTwoPasses) {
+  const Snapshot two_passes = runPacking(1, false, 0, 300);
+  for (int threads : {1, 2}) {
+    const Snapshot ringed = runPacking(threads, true, std::size_t{1} << 30, 300, Rings{4096, 2});
+    EXPECT_TRUE(ringed.last_step_in_rings) << threads << " threads";
+    EXPECT_TRUE(bitwiseEqual(two_passes.state, ringed.state)) << threads << " threads";
+    EXPECT_TRUE(bitwiseEqual(two_passes.forces, ringed.forces)) << threads << " threads";
+  }
 }
 
 // The rows the fused step computes before any thread moves: every row of the

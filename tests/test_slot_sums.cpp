@@ -326,3 +326,100 @@ TEST(ForwardedResults, HandleOneShortChunkNoFarPairsNoParticlesAndANewList) {
   EXPECT_EQ(fw.near_chunk_start, fresh.near_chunk_start);
   EXPECT_EQ(fw.copy_entry, fresh.copy_entry);
 }
+
+// With a ring (result_rings.h) the entries forwarded are also those whose
+// slot lies more than `ring` slots below row_start[j + reach] for their
+// particle j, which are again the first of its entries; ring_fits says
+// whether every row's first slot lies within the ring of the rows `reach` past it.
+TEST(ForwardedResults, WithARingAlsoForwardTheSlotsTheRingCouldHaveOverwritten) {
+  std::mt19937_64 rng(19);
+  const std::size_t n = 1000, g = 150, ring = 512, reach = 64;
+  const PairList list = randomPairList(n, rng);
+  const auto reachOf = [&](std::size_t j) { return list.row_start[std::min(n, j + reach)]; };
+  ForwardedResults fw;
+  fw.find(list, n, g, ring, reach);
+  EXPECT_TRUE(fw.foundFor(list.serial, n, g, ring, reach));
+  EXPECT_FALSE(fw.foundFor(list.serial, n, g));
+  std::vector<std::int32_t> expected_owner;
+  std::size_t by_ring_alone = 0, longest = 0;
+  for (std::size_t j = 0; j < n; ++j) {
+    longest = std::max(longest, static_cast<std::size_t>(reachOf(j) - list.row_start[j]));
+    bool near_seen = false;
+    for (std::int32_t q = list.partner_start[j]; q < list.partner_start[j + 1]; ++q) {
+      const std::int32_t k = list.partner_slot[static_cast<std::size_t>(q)];
+      const bool apart = j - static_cast<std::size_t>(list.first[static_cast<std::size_t>(k)]) > g;
+      const bool past_ring = static_cast<std::size_t>(reachOf(j) - k) > ring;
+      const bool forwarded = apart || past_ring;
+      EXPECT_FALSE(forwarded && near_seen) << "particle " << j << ": forwarded entries come first";
+      near_seen = near_seen || !forwarded;
+      if (forwarded) expected_owner.push_back(static_cast<std::int32_t>(j));
+      by_ring_alone += past_ring && !apart;
+    }
+  }
+  EXPECT_GT(by_ring_alone, 0u) << "the ring should forward slots the distance does not";
+  EXPECT_EQ(fw.owner, (AlignedVector<std::int32_t>(expected_owner.begin(), expected_owner.end())));
+  EXPECT_EQ(fw.near_slot.size() + fw.owner.size(), list.size());
+  EXPECT_EQ(fw.ring_fits, longest <= ring) << "longest " << longest;
+  fw.find(list, n, g, 64, reach);  // 64 rows of up to 7 slots: some do not fit
+  EXPECT_FALSE(fw.ring_fits);
+  fw.find(list, n, g);
+  EXPECT_FALSE(fw.ring_fits) << "no ring";
+}
+
+// The segmented sum reading own and near slots from a ring (slot k at
+// ring[k & mask]) and, for chunks that may, the slots below ring_low from the
+// list: the bits of each particle's own accumulation over the slots, and
+// nothing read from where a slot is not (everything else in the ring, and the
+// list's slots at ring_low and above, poisoned).
+TEST(SlotSums, ARingAndTheSlotsBelowItsLowGiveTheBitsOfTheSlots) {
+  std::mt19937_64 rng(23);
+  const std::size_t n = 1000, g = 150, ring_slots = 2048;  // a chunk reads rows within 278: no two of its slots alias
+  const PairList list = randomPairList(n, rng);
+  ForwardedResults fw;
+  fw.find(list, n, g);
+  fw.copyFrom(list.result.data(), 0, static_cast<std::int32_t>(list.size()));
+  const ForwardedEntries entries = fw.view();
+  // A thread whose range begins at particle 384: slots below its first row lie in the list.
+  const std::size_t range_begin = 384;
+  PairList poisoned = list;
+  for (std::size_t k = static_cast<std::size_t>(list.row_start[range_begin]); k < list.size(); ++k)
+    poisoned.result[k].force[0] = poisoned.result[k].arm[2] = NAN;
+  AlignedVector<PairResult> ring(ring_slots);
+  SlotView v = poisoned.slots();
+  v.forwarded = &entries;
+  v.ring = ring.data(), v.ring_mask = ring_slots - 1;
+  v.ring_low = list.row_start[range_begin], v.ring_low_reach = range_begin + g;
+  const SlotView plain = list.slots();
+  std::size_t low_reads = 0;
+  for (std::size_t begin = range_begin; begin < n; begin += kChunkSize) {
+    const std::size_t end = std::min(n, begin + kChunkSize);
+    PairResult nan_result;
+    std::fill(std::begin(nan_result.force), std::end(nan_result.force), NAN);
+    std::fill(std::begin(nan_result.arm), std::end(nan_result.arm), NAN);
+    std::fill(ring.begin(), ring.end(), nan_result);
+    // What the chunk reads from the ring: its own slots and its near slots at ring_low and above.
+    for (std::int32_t k = list.row_start[begin]; k < list.row_start[end]; ++k)
+      ring[static_cast<std::size_t>(k) & v.ring_mask] = list.result[static_cast<std::size_t>(k)];
+    const std::size_t chunk = begin / kChunkSize;
+    for (std::int32_t q = fw.near_chunk_start[chunk]; q < fw.near_chunk_start[chunk + 1]; ++q) {
+      const std::int32_t k = fw.near_slot[static_cast<std::size_t>(q)];
+      if (k >= v.ring_low)
+        ring[static_cast<std::size_t>(k) & v.ring_mask] = list.result[static_cast<std::size_t>(k)];
+      else
+        ++low_reads;
+    }
+    BlockSlotSums sums;
+    for (std::size_t m = 0; m < end - begin; ++m) {
+      const double start[8] = {1.0, -2.0, 0.25, 0.0, 0.0, 0.0, 0.0, 0.0};
+      std::memcpy(sums.sum(m), start, sizeof start);
+    }
+    sumSlotsOfBlock(v, begin, end, sums);
+    for (std::size_t i = begin; i < end; ++i) {
+      double f[3] = {1.0, -2.0, 0.25}, a[3] = {0.0, 0.0, 0.0};
+      plain.accumulate(i, f, a);
+      EXPECT_TRUE(sameBits(sums.sum(i - begin), f, 3)) << "particle " << i;
+      EXPECT_TRUE(sameBits(sums.sum(i - begin) + 3, a, 3)) << "particle " << i;
+    }
+  }
+  EXPECT_GT(low_reads, 0u) << "some chunks should read slots below the ring's low";
+}

@@ -890,20 +890,30 @@ TEST_F(SweepTest, JobsStopOnRequestAndResume) {
   clearStopRequest();
   if (!stopped) GTEST_SKIP() << "a point finished before the other was cycling; nothing to stop:\n" << text.str();
   const std::string log = text.str();
-  EXPECT_NE(log.find("stop requested; the 2 running points write their checkpoints and stop"), std::string::npos)
-      << log;
+  EXPECT_NE(log.find(" running points write their checkpoints and stop"), std::string::npos) << log;
   int status = 0;
   EXPECT_EQ(waitpid(-1, &status, WNOHANG), -1) << "a job outlived the sweep";
+  // A point in its last steps when the request reaches it may still finish
+  // (the sweep then says so); at least one stopped, or the sweep would not
+  // have thrown RunStopped.
+  std::vector<const SweepPoint*> stopped_points;
   for (const SweepPoint& p : s.points) {
-    EXPECT_NE(log.find(pointLabel(s, p) + ": stopped; it resumes"), std::string::npos) << log;
+    if (log.find(pointLabel(s, p) + ": stopped; it resumes") == std::string::npos) {
+      EXPECT_NE(log.find(pointLabel(s, p) + ": finished"), std::string::npos) << log;
+      EXPECT_TRUE(isCompleteResult(resultPath(out / p.folder)));
+      continue;
+    }
+    stopped_points.push_back(&p);
     EXPECT_FALSE(isCompleteResult(resultPath(out / p.folder)));
     EXPECT_TRUE(fs::exists(checkpointPath(out / p.folder)));
     EXPECT_NE(readText(out / p.folder / "sweep_log.txt").find("stopped on request"), std::string::npos);
   }
+  ASSERT_FALSE(stopped_points.empty()) << log;
 
   std::string resumed;
   EXPECT_EQ(run(s, out, &resumed, 2).finished, 2u);
-  EXPECT_NE(resumed.find(pointLabel(s, s.points[0]) + ": resuming from its checkpoint"), std::string::npos) << resumed;
+  for (const SweepPoint* p : stopped_points)
+    EXPECT_NE(resumed.find(pointLabel(s, *p) + ": resuming from its checkpoint"), std::string::npos) << resumed;
   run(s, dir_ / "uninterrupted");
   EXPECT_EQ(comparableCsv(out / "summary.csv"), comparableCsv(dir_ / "uninterrupted" / "summary.csv"));
 }
