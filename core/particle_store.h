@@ -61,15 +61,17 @@ class ParticleStore {
   std::vector<double> copyColumn(ParticleField f, int component = 0) const;
   void assignColumn(ParticleField f, int component, std::span<const double> values);
 
-  Lane<double> pos(int c) { return Lane<double>(&position_[static_cast<std::size_t>(c)]); }
-  Lane<double> vel(int c) { return Lane<double>(&velocity_[static_cast<std::size_t>(c)]); }
-  Lane<double> angVel(int c) { return Lane<double>(&spin_[static_cast<std::size_t>(c)]); }
-  Lane<const double> pos(int c) const { return Lane<const double>(&position_[static_cast<std::size_t>(c)]); }
-  Lane<const double> vel(int c) const { return Lane<const double>(&velocity_[static_cast<std::size_t>(c)]); }
-  Lane<const double> angVel(int c) const { return Lane<const double>(&spin_[static_cast<std::size_t>(c)]); }
-  Lane<const double> radius() const { return Lane<const double>(&position_[3]); }
-  Lane<const double> invMass() const { return Lane<const double>(&velocity_[3]); }
-  Lane<const double> invInertia() const { return Lane<const double>(&spin_[3]); }
+  // Column c of the records (a view of nothing while the store is empty:
+  // the records then hold no element c to point at).
+  Lane<double> pos(int c) { return column(position_, c); }
+  Lane<double> vel(int c) { return column(velocity_, c); }
+  Lane<double> angVel(int c) { return column(spin_, c); }
+  Lane<const double> pos(int c) const { return column(position_, c); }
+  Lane<const double> vel(int c) const { return column(velocity_, c); }
+  Lane<const double> angVel(int c) const { return column(spin_, c); }
+  Lane<const double> radius() const { return column(position_, 3); }
+  Lane<const double> invMass() const { return column(velocity_, 3); }
+  Lane<const double> invInertia() const { return column(spin_, 3); }
   const double* mass() const { return mass_.data(); }
   // Physical moment of inertia of sphere i, kg m^2 (derived, not stored).
   double momentOfInertia(std::size_t i) const { return sphereInertia(mass()[i], radius()[i]); }
@@ -120,6 +122,12 @@ class ParticleStore {
   Place place(ParticleField f, int component);
 
   AlignedVector<double> position_, velocity_, spin_;  // kRecordWidth doubles a particle
+  static Lane<double> column(AlignedVector<double>& records, int c) {
+    return Lane<double>(records.empty() ? nullptr : records.data() + c);
+  }
+  static Lane<const double> column(const AlignedVector<double>& records, int c) {
+    return Lane<const double>(records.empty() ? nullptr : records.data() + c);
+  }
   AlignedVector<double> mass_;
   AlignedVector<std::uint32_t> flags_;
   // Ids are held in 32 bits (4 bytes a particle less; add() refuses the 2^31st
