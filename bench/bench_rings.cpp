@@ -11,6 +11,8 @@
 
 #include "bench_registry.h"
 #include "bench_support.h"
+#include "forwarded_results.h"
+#include "result_rings.h"
 
 namespace dem::bench {
 namespace {
@@ -36,6 +38,14 @@ void ringRatioBenchmark(benchmark::State& state, std::int64_t n, std::int64_t th
   state.counters["in_rings"] = rings.pairForcesCurrent() ? 0.0 : 1.0;
   for (const MemoryPart& part : rings.memoryBreakdown())
     if (part.what == "result_rings") state.counters["bytes_per_particle"] = static_cast<double>(part.bytes) / particles;
+  // The share of partner entries forwarded with the rings' bound, and by the distance alone.
+  const std::size_t count = rings.particles().size();
+  const double entries = static_cast<double>(rings.pairs().partner_slot.size());
+  ForwardedResults found;
+  found.find(rings.pairs(), count, kForwardDistance, kResultRingSlots, kRingRunAheadBlocks * kBlockSize);
+  state.counters["forwarded_share"] = static_cast<double>(found.owner.size()) / entries;
+  found.find(rings.pairs(), count, kForwardDistance);
+  state.counters["forwarded_share_by_distance"] = static_cast<double>(found.owner.size()) / entries;
 }
 
 }  // namespace
