@@ -29,15 +29,7 @@ void forwardingRatioBenchmark(benchmark::State& state, std::int64_t n, std::int6
   with.setPairForcesKept(System::PairForces::EveryStep);
   const double particles = static_cast<double>(with.particles().size());
   const PairedSteps paired = stepInPairs(state, without, with);
-  if (paired.ratio.empty()) {
-    state.SkipWithError("every iteration updated the lists during a timed span");
-    return;
-  }
-  state.counters["forwarding_ratio"] = median(paired.ratio);
-  state.counters["ns_without"] = median(paired.ns_a);
-  state.counters["ns_with"] = median(paired.ns_b);
-  state.counters["used"] = static_cast<double>(paired.ratio.size());
-  state.counters["particles"] = particles;
+  if (!setPairedCounters(state, paired, particles, "forwarding_ratio", "ns_without", "ns_with")) return;
   // What forwarding costs besides: its memory, and finding the entries again
   // (at every new force list), timed here on its own.
   for (const MemoryPart& part : with.memoryBreakdown())

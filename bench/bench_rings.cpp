@@ -24,15 +24,7 @@ void ringRatioBenchmark(benchmark::State& state, std::int64_t n, std::int64_t th
   list.setPairForcesKept(System::PairForces::EveryStep);
   const double particles = static_cast<double>(rings.particles().size());
   const PairedSteps paired = stepInPairs(state, list, rings);
-  if (paired.ratio.empty()) {
-    state.SkipWithError("every iteration updated the lists during a timed span");
-    return;
-  }
-  state.counters["ring_ratio"] = median(paired.ratio);
-  state.counters["ns_list"] = median(paired.ns_a);
-  state.counters["ns_rings"] = median(paired.ns_b);
-  state.counters["used"] = static_cast<double>(paired.ratio.size());
-  state.counters["particles"] = particles;
+  if (!setPairedCounters(state, paired, particles, "ring_ratio", "ns_list", "ns_rings")) return;
   // 1 when the last step left its results in the rings (a list whose rows
   // outgrow the ring keeps them in the list).
   state.counters["in_rings"] = rings.pairForcesCurrent() ? 0.0 : 1.0;

@@ -69,6 +69,20 @@ PairedSteps stepInPairs(benchmark::State& state, System& a, System& b) {
   return out;
 }
 
+bool setPairedCounters(benchmark::State& state, const PairedSteps& paired, double particles, const char* ratio_name,
+                       const char* ns_a, const char* ns_b) {
+  if (paired.ratio.empty()) {
+    state.SkipWithError("every iteration updated the lists during a timed span");
+    return false;
+  }
+  state.counters[ratio_name] = median(paired.ratio);
+  state.counters[ns_a] = median(paired.ns_a);
+  state.counters[ns_b] = median(paired.ns_b);
+  state.counters["used"] = static_cast<double>(paired.ratio.size());
+  state.counters["particles"] = particles;
+  return true;
+}
+
 void setParticleCounters(benchmark::State& state, std::size_t particles, double loop_s,
                          std::int64_t steps_per_iteration) {
   const double particle_steps = static_cast<double>(particles) * static_cast<double>(state.iterations()) *

@@ -45,6 +45,11 @@ struct PairedSteps {
   std::vector<double> ratio;       // b's over a's
 };
 PairedSteps stepInPairs(benchmark::State& state, System& a, System& b);
+// Sets the counters `ratio_name` (the median ratio), `ns_a` and `ns_b` (the
+// medians of each side's ns per particle-step), `used` and `particles`;
+// false, and the benchmark skipped with an error, when no iteration was used.
+bool setPairedCounters(benchmark::State& state, const PairedSteps& paired, double particles, const char* ratio_name,
+                       const char* ns_a, const char* ns_b);
 
 // The wall-clock time body() takes, s.
 template <class Body>
