@@ -98,7 +98,8 @@ void carryOrClear(const PairList& previous, bool carries_force, std::size_t k, P
 }  // namespace
 
 void buildPairList(const ParticleStore& particles, const CandidateList& candidates, double gap, int history_size,
-                   std::span<const std::int32_t> new_to_old, const PairList& previous, PairList& out) {
+                   std::span<const std::int32_t> new_to_old, const PairList& previous, PairList& out,
+                   PastResults past_results) {
   const std::size_t n = particles.size();
   const std::ptrdiff_t nn = static_cast<std::ptrdiff_t>(n);
   const auto x = particles.pos(0), y = particles.pos(1), z = particles.pos(2), r = particles.radius();
@@ -119,7 +120,7 @@ void buildPairList(const ParticleStore& particles, const CandidateList& candidat
   // memory. Both passes split the rows alike, so the thread that fills a
   // stretch of the arrays is the one that first touched its pages.
   const bool has_past = previous.size() > 0 && static_cast<int>(previous.history.size()) == history_size;
-  const bool carries_force = previous.result.size() == previous.size();
+  const bool carries_force = previous.result.size() == previous.size() && past_results == PastResults::Current;
   // The same particle order (a refresh, or a search that kept the order): old
   // and new rows are both ascending in the second member, so one merge per
   // row finds the slots.

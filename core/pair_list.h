@@ -170,19 +170,26 @@ void buildCandidateList(const ParticleStore& particles, const CellGrid& grid, do
 inline constexpr std::size_t kSlotRoomDivisor = 256;
 inline constexpr std::size_t kSlotRoomMinimum = 64;
 
+// Whether a force list's result array holds its last step's pair forces. A
+// step that kept them in rings (result_rings.h) left older ones there, and
+// which rows it wrote anyway depends on the threads' split: a new list then
+// neither carries those results nor keeps a pair for them.
+enum class PastResults : std::uint8_t { Current, Stale };
+
 // The force list: the candidates whose surfaces are closer than `gap` (m),
 // in candidate order, with every contact history carried over from
 // `previous`. new_to_old maps each current particle index to its index when
 // `previous` was built (-1: a particle with no past); empty: the same order.
 void buildPairList(const ParticleStore& particles, const CandidateList& candidates, double gap, int history_size,
-                   std::span<const std::int32_t> new_to_old, const PairList& previous, PairList& out);
+                   std::span<const std::int32_t> new_to_old, const PairList& previous, PairList& out,
+                   PastResults past_results = PastResults::Current);
 
 // The same refresh in the list's own arrays, when the candidates are those
 // the list was built from and the new list fits the arrays' capacity (a list
 // grows only by a fresh build). Gives the same list as buildPairList with the
 // same particle order; false, and the list untouched, where it cannot.
 bool refreshPairList(const ParticleStore& particles, const CandidateList& candidates, double gap, int history_size,
-                     PairList& list);
+                     PairList& list, PastResults past_results = PastResults::Current);
 
 // Fills the partner slots (partner_start, partner_slot) from the rows: for
 // each particle the slots where it is the second member, ascending, so the

@@ -59,7 +59,7 @@ class Payload {
 // Marks the block's candidates and counts its slots; the old list's rows are
 // merged with the candidate rows, both ascending in the second member.
 void markCandidates(const ParticleStore& particles, const CandidateList& candidates, double gap, const PairList& list,
-                    std::uint8_t* state, RowBlock& b) {
+                    bool results_current, std::uint8_t* state, RowBlock& b) {
   const auto x = particles.pos(0), y = particles.pos(1), z = particles.pos(2), r = particles.radius();
   b.old_begin = static_cast<std::size_t>(list.row_start[b.row_begin]);
   std::size_t fresh = 0, kept = 0;  // counted here, not in b: the stores to state may alias it
@@ -74,7 +74,7 @@ void markCandidates(const ParticleStore& particles, const CandidateList& candida
       const bool in_old = old < old_end && list.second[old] == j;
       // A pair that carries a force stays, however far apart its members are
       // now: in a wave of steps (step_wave.h) a particle may yet gather it.
-      const bool carries = in_old && list.carriesForce(old);
+      const bool carries = in_old && results_current && list.carriesForce(old);
       old += in_old ? 1 : 0;
       const double dx = x[p] - x[i], dy = y[p] - y[i], dz = z[p] - z[i];
       const double reach = r[i] + r[p] + gap;
@@ -175,7 +175,7 @@ void resizeSlots(PairList& list, std::size_t slots) {
 }  // namespace
 
 bool refreshPairList(const ParticleStore& particles, const CandidateList& candidates, double gap, int history_size,
-                     PairList& list) {
+                     PairList& list, PastResults past_results) {
   const std::size_t n = particles.size();
   const std::size_t old_size = list.size();
   if (list.row_start.size() != n + 1 || candidates.row_start.size() != n + 1 || list.result.size() != old_size ||
@@ -196,7 +196,7 @@ bool refreshPairList(const ParticleStore& particles, const CandidateList& candid
     if (team <= blocks.size()) {
       RowBlock& b = blocks[t];
       b.row_begin = n * t / team, b.row_end = n * (t + 1) / team;
-      markCandidates(particles, candidates, gap, list, state.data(), b);
+      markCandidates(particles, candidates, gap, list, past_results == PastResults::Current, state.data(), b);
     }
 #pragma omp barrier
 #pragma omp single

@@ -6,9 +6,9 @@
 // reads it back a few blocks later. In the force list every result line is
 // read for ownership and later written back, about 230 of the 750 bytes a
 // particle-step moves at 1M particles; in a ring of 3 MiB the lines stay in
-// cache from step to step. Timed in pairs on a Zen 5 (docs/performance.md,
-// "Pair results in a ring"): the 1M step 13-14 % faster on 1 and 2 threads,
-// 512k 11 %.
+// cache from step to step. Timed in pairs on a Zen 5 (bench ring_ratio;
+// docs/performance.md, "Pair results in rings"): the 1M and 512k steps
+// 9-13 % faster on 1 and 2 threads.
 //
 // Why it is valid: slot k's result lies at ring[k % slots] until the pair
 // pass writes slot k + slots. The fused step keeps its pair pass at most

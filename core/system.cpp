@@ -228,7 +228,7 @@ void System::rebuild(CellGrid grid, bool sort) {
   const int h = historySize(law_);
   buildCandidateList(particles_, grid, params_.skin, candidates_);
   PairList fresh_pairs;
-  buildPairList(particles_, candidates_, forceGap(), h, new_to_old, pairs_, fresh_pairs);
+  buildPairList(particles_, candidates_, forceGap(), h, new_to_old, pairs_, fresh_pairs, pastResults());
   pairs_ = std::move(fresh_pairs);
   buildWallCandidateList(particles_, walls_, params_.skin, wall_candidates_);
   WallContactList fresh_walls;
@@ -271,9 +271,9 @@ void System::refreshForceList() {
       [](double a, double b) { return std::max(a, b); });
   travel_before_refresh_ = std::sqrt(travel2);
   // In the list's own arrays where they hold the new list; a fresh one where it grew.
-  if (!refreshPairList(particles_, candidates_, forceGap(), historySize(law_), pairs_)) {
+  if (!refreshPairList(particles_, candidates_, forceGap(), historySize(law_), pairs_, pastResults())) {
     PairList fresh_pairs;
-    buildPairList(particles_, candidates_, forceGap(), historySize(law_), {}, pairs_, fresh_pairs);
+    buildPairList(particles_, candidates_, forceGap(), historySize(law_), {}, pairs_, fresh_pairs, pastResults());
     pairs_ = std::move(fresh_pairs);
   }
   WallContactList fresh_walls;

@@ -151,8 +151,10 @@ class System {
   // WhenAsked, the steps after keepPairForcesOfNextStep() and those that keep
   // them anyway; the others, when they forward far results (above), keep
   // them in rings of slots that stay in cache (result_rings.h): the 1M step
-  // 13-14 % faster. The same bits either way. A measurement that reads pair
-  // forces which the last step did not keep throws (pairForcesCurrent).
+  // 9-13 % faster. The same bits either way. A measurement that reads pair
+  // forces which the last step did not keep throws (pairForcesCurrent). A
+  // request is for one step: before a measurement at the end of run(n), ask
+  // before its last step (run(n - 1), keepPairForcesOfNextStep(), step()).
   enum class PairForces { EveryStep, WhenAsked };
   void setPairForcesKept(PairForces kept) { pair_forces_kept_ = kept; }
   void keepPairForcesOfNextStep() { pair_forces_asked_ = true; }
@@ -366,7 +368,8 @@ class System {
   PairForces pair_forces_kept_ = PairForces::EveryStep;   // a choice of work, not state: same bits either way
   bool pair_forces_asked_ = false;                        // keepPairForcesOfNextStep() since the last step
   bool pair_forces_current_ = true;                       // see pairForcesCurrent
-  std::uint64_t displacement_measures_ = 0;               // not state: a count for benchmarks and tests
+  PastResults pastResults() const { return pair_forces_current_ ? PastResults::Current : PastResults::Stale; }
+  std::uint64_t displacement_measures_ = 0;  // not state: a count for benchmarks and tests
 };
 
 }  // namespace dem

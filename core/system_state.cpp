@@ -224,7 +224,6 @@ void transferPairs(IO& io, L& pairs) {
   io("pairs.partner_start", pairs.partner_start);
   io("pairs.partner_slot", pairs.partner_slot);
   io.columns("pairs.history", pairs.history);
-  io("pairs.result", pairs.result);
 }
 
 template <class IO, class L>
@@ -449,6 +448,14 @@ void saveSystemState(const System& s, StateWriter& out) {
 
   transferCandidates(io, s.candidates_);
   transferPairs(io, s.pairs_);
+  // After a step that kept its pair forces in rings the list holds older
+  // results, of rows that depend on the threads' split: zeros instead, so that
+  // the file is the same on any number of threads.
+  if (s.pair_forces_current_) {
+    io("pairs.result", s.pairs_.result);
+  } else {
+    io("pairs.result", std::vector<PairResult>(s.pairs_.result.size()));
+  }
   transferWallCandidates(io, s.wall_candidates_);
   transferWallContacts(io, s.wall_contacts_);
   transferBuildState(io, s.built_at_, s.index_at_build_);
@@ -519,6 +526,7 @@ void loadSystemState(System& s, StateReader& in) {
   transferCandidates(io, candidates);
   PairList pairs;
   transferPairs(io, pairs);
+  io("pairs.result", pairs.result);
   WallCandidateList wall_candidates;
   transferWallCandidates(io, wall_candidates);
   WallContactList contacts;

@@ -138,7 +138,9 @@ ParticleSnapshot takeSnapshot(const System& system, const std::string& phase, bo
     }
   if (contacts && system.neighboursCurrent()) {
     if (!system.pairForcesCurrent())
-      throw std::logic_error("snapshot of contact forces the last step did not keep: keep them before it");
+      throw std::logic_error(
+          "snapshot of contact forces the last step did not keep (System::PairForces::WhenAsked): call "
+          "keepPairForcesOfNextStep() before that step, or computeForces()");
     const PairList& pairs = system.pairs();
     for (std::size_t k = 0; k < pairs.size(); ++k) {
       if (!pairs.carriesForce(k)) continue;

@@ -818,6 +818,9 @@ TEST(PairForcesKept, WhenAskedOnlyTheAskedStepsLeaveForcesToMeasure) {
   EXPECT_TRUE(throwsLogicErrorSaying([&] { unbalancedForceRatio(asked); }, advice));
   EXPECT_TRUE(throwsLogicErrorSaying([&] { coordination(asked); }, advice));
   EXPECT_TRUE(throwsLogicErrorSaying([&] { fabricTensor(asked); }, advice));
+  EXPECT_TRUE(throwsLogicErrorSaying([&] { pairTorque(asked, 0); }, advice));
+  const Region everywhere = Region::box(Eigen::Vector3d::Constant(-1.0), Eigen::Vector3d::Constant(1.0));
+  EXPECT_TRUE(throwsLogicErrorSaying([&] { averageStress(asked, everywhere); }, advice));
   EXPECT_GT(kineticEnergy(asked), 0.0);
   asked.keepPairForcesOfNextStep();
   every.step(), asked.step();
@@ -864,4 +867,28 @@ TEST(PairForcesKept, ACheckpointCarriesWhetherTheForcesAreCurrentAndAsked) {
   EXPECT_TRUE(resumed.pairForcesCurrent()) << "the request was saved";
   EXPECT_EQ(std::bit_cast<std::uint64_t>(unbalancedForceRatio(s)),
             std::bit_cast<std::uint64_t>(unbalancedForceRatio(resumed)));
+}
+
+// After steps that kept their pair forces in rings, the list's results are
+// older ones, and which rows a step wrote anyway depends on the threads'
+// split: neither a refresh (which keeps the pairs that carry a force) nor a
+// checkpoint may use them. The run and its checkpoint are then the same
+// bytes on 1, 2 and 4 threads.
+TEST(PairForcesKept, AfterStepsInRingsACheckpointIsTheSameOnAnyThreadCount) {
+  std::string saved_on_one;
+  for (int threads : {1, 2, 4}) {
+    const ThreadCount team(threads);
+    System s = buildForwardingBox(true);
+    s.setTimeStep(3e-8);  // s, near the critical step: the walls travel far enough to refresh
+    const std::uint64_t updates = s.refreshCount() + s.rebuildCount();
+    s.run(1500);
+    ASSERT_FALSE(s.pairForcesCurrent());
+    ASSERT_GT(s.refreshCount() + s.rebuildCount(), updates) << "the run must refresh its force list";
+    const std::string saved = saveToString(s);
+    if (threads == 1) {
+      saved_on_one = saved;
+    } else {
+      EXPECT_TRUE(saved == saved_on_one) << threads << " threads";
+    }
+  }
 }
