@@ -226,7 +226,8 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     while (move_next < blocks) {
       if (!may_move) may_move = earlierDone();
       // With rings the pair pass runs at most run_ahead_blocks ahead (result_rings.h).
-      const bool may_run_ahead = !may_move && (!use_rings || pairs_next - move_next < loop.rings.run_ahead_blocks);
+      const bool may_run_ahead = (!may_move || loop.rings.always_run_ahead) &&
+                                 (!use_rings || pairs_next - move_next < loop.rings.run_ahead_blocks);
       if (pairs_next < blocks && (pairs_next == move_next || may_run_ahead)) {
         // The block's rows not computed early.
         const std::size_t begin = blockBegin(pairs_next), end = blockEnd(pairs_next);

@@ -45,6 +45,10 @@ inline constexpr std::size_t kRingRunAheadBlocks = 4;
 struct ResultRings {
   std::size_t slots = kResultRingSlots;  // a power of 2
   std::size_t run_ahead_blocks = kRingRunAheadBlocks;
+  // For tests: the pair pass runs as far ahead as it may before every
+  // block's gather, not only while the thread waits, so that the rings'
+  // bound is reached on any number of threads.
+  bool always_run_ahead = false;
   std::vector<AlignedVector<PairResult>> ring;  // [thread]
 
   // Rows past a gathered particle that the pair pass may have computed.

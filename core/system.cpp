@@ -497,12 +497,13 @@ void System::computeForces() {
   reduceWallForces();
 }
 
-void System::setResultRings(std::size_t slots, std::size_t run_ahead_blocks) {
+void System::setResultRings(std::size_t slots, std::size_t run_ahead_blocks, bool always_run_ahead) {
   if (slots == 0 || (slots & (slots - 1)) != 0)
     throw std::invalid_argument("result ring slots: " + std::to_string(slots) + " is not a power of 2");
   if (run_ahead_blocks == 0) throw std::invalid_argument("result rings: the pair pass runs at least one block ahead");
   fused_loop_.rings.release();
   fused_loop_.rings.slots = slots, fused_loop_.rings.run_ahead_blocks = run_ahead_blocks;
+  fused_loop_.rings.always_run_ahead = always_run_ahead;
 }
 
 double System::criticalTimeStep() const {

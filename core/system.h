@@ -162,8 +162,8 @@ class System {
   bool pairForcesCurrent() const { return pair_forces_current_; }
   // The slots in each thread's ring (a power of 2) and the blocks its pair
   // pass may run ahead (result_rings.h), for tests that reach the rings'
-  // bounds in small systems.
-  void setResultRings(std::size_t slots, std::size_t run_ahead_blocks);
+  // bounds in small systems; always_run_ahead: as far as it may at every block.
+  void setResultRings(std::size_t slots, std::size_t run_ahead_blocks, bool always_run_ahead = false);
   // The step measures the particles' displacement since the force list's
   // refresh only when a bound of it could reach what the lists allow
   // (displacement_watch.h), or at every step. The same bits either way.

@@ -34,6 +34,7 @@ struct Snapshot {
 struct Rings {
   std::size_t slots = 0;
   std::size_t run_ahead_blocks = 1;
+  bool always_run_ahead = false;
 };
 
 // About 3400 frictional spheres in a box whose lid descends and shears, with
@@ -49,7 +50,7 @@ Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_
   if (forward_distance > 0) s.setFarResultsForwarding(0, forward_distance);
   if (rings.slots > 0) {
     s.setPairForcesKept(System::PairForces::WhenAsked);
-    s.setResultRings(rings.slots, rings.run_ahead_blocks);
+    s.setResultRings(rings.slots, rings.run_ahead_blocks, rings.always_run_ahead);
   }
   const int per_side = 15;
   const double r = 1e-4, squeeze = 0.002;
@@ -176,15 +177,21 @@ TEST(Determinism, ResultRingsGiveTheBitsOfTwoPasses) {
     }
 }
 
-// The same, short, for the sanitizer build.
+// The same, short, for the sanitizer build; and with the pair pass as far
+// ahead of every gather as it may (on any thread count): two blocks in a ring
+// whose bound then forwards the partners about 150-240 rows back (the
+// lattice's layers lie 225 apart), and the default four blocks in a ring
+// that holds little more than their slots.
 TEST(Determinism, ResultRingsShortRunGivesTheBitsOfTwoPasses) {
   const Snapshot two_passes = runPacking(1, false, 0, 300);
-  for (int threads : {1, 2}) {
-    const Snapshot ringed = runPacking(threads, true, std::size_t{1} << 30, 300, Rings{4096, 2});
-    EXPECT_TRUE(ringed.last_step_in_rings) << threads << " threads";
-    EXPECT_TRUE(bitwiseEqual(two_passes.state, ringed.state)) << threads << " threads";
-    EXPECT_TRUE(bitwiseEqual(two_passes.forces, ringed.forces)) << threads << " threads";
-  }
+  for (const Rings rings : {Rings{4096, 2}, Rings{4096, 2, true}, Rings{8192, 4, true}})
+    for (int threads : {1, 2}) {
+      const Snapshot ringed = runPacking(threads, true, std::size_t{1} << 30, 300, rings);
+      const std::string what = std::to_string(threads) + " threads, " + std::to_string(rings.slots) + " slots";
+      EXPECT_TRUE(ringed.last_step_in_rings) << what;
+      EXPECT_TRUE(bitwiseEqual(two_passes.state, ringed.state)) << what;
+      EXPECT_TRUE(bitwiseEqual(two_passes.forces, ringed.forces)) << what;
+    }
 }
 
 // The rows the fused step computes before any thread moves: every row of the
