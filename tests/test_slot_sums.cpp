@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cstring>
 #include <random>
+#include <set>
 
 #include "forwarded_results.h"
 #include "handed_results.h"
@@ -22,23 +23,18 @@ namespace {
 // A force list of random pairs over n particles, rows of 0 to 7 slots, and
 // slot values over six orders of magnitude with both signs, so that any
 // change in the order of a sum changes its bits.
-PairList randomPairList(std::size_t n, std::mt19937_64& rng) {
+// A list of n particles whose row i holds the pairs (i, rows[i][q]), each row
+// ascending (rows past rows.size() empty), with its partner slots.
+PairList listOfRows(std::size_t n, const std::vector<std::vector<std::int32_t>>& rows) {
   PairList list;
-  std::uniform_int_distribution<int> row_length(0, 7);
-  std::uniform_int_distribution<std::size_t> reach(1, 300);
-  for (std::size_t i = 0; i + 1 < n; ++i) {
+  for (std::size_t i = 0; i < n; ++i) {
     list.row_start.push_back(static_cast<std::int32_t>(list.first.size()));
-    std::vector<std::int32_t> row;
-    const int length = row_length(rng);
-    for (int q = 0; q < length; ++q) row.push_back(static_cast<std::int32_t>(std::min(n - 1, i + reach(rng))));
-    std::sort(row.begin(), row.end());
-    row.erase(std::unique(row.begin(), row.end()), row.end());
-    for (std::int32_t j : row) {
+    if (i >= rows.size()) continue;
+    for (std::int32_t j : rows[i]) {
       list.first.push_back(static_cast<std::int32_t>(i));
       list.second.push_back(j);
     }
   }
-  list.row_start.push_back(static_cast<std::int32_t>(list.first.size()));
   list.row_start.push_back(static_cast<std::int32_t>(list.first.size()));
   // Partner slots grouped by second member, ascending (as buildPairList).
   list.partner_start.assign(n + 1, 0);
@@ -49,8 +45,23 @@ PairList randomPairList(std::size_t n, std::mt19937_64& rng) {
   for (std::size_t k = 0; k < list.size(); ++k)
     list.partner_slot[static_cast<std::size_t>(fill[static_cast<std::size_t>(list.second[k])]++)] =
         static_cast<std::int32_t>(k);
-  std::uniform_real_distribution<double> exponent(-3.0, 3.0), sign(-1.0, 1.0);
   list.result.resize(list.size());
+  return list;
+}
+
+PairList randomPairList(std::size_t n, std::mt19937_64& rng) {
+  std::uniform_int_distribution<int> row_length(0, 7);
+  std::uniform_int_distribution<std::size_t> reach(1, 300);
+  std::vector<std::vector<std::int32_t>> rows(n - 1);
+  for (std::size_t i = 0; i + 1 < n; ++i) {
+    std::vector<std::int32_t>& row = rows[i];
+    const int length = row_length(rng);
+    for (int q = 0; q < length; ++q) row.push_back(static_cast<std::int32_t>(std::min(n - 1, i + reach(rng))));
+    std::sort(row.begin(), row.end());
+    row.erase(std::unique(row.begin(), row.end()), row.end());
+  }
+  PairList list = listOfRows(n, rows);
+  std::uniform_real_distribution<double> exponent(-3.0, 3.0), sign(-1.0, 1.0);
   for (PairResult& r : list.result) {
     for (double& x : r.force) x = std::copysign(std::pow(10.0, exponent(rng)), sign(rng));
     for (double& x : r.arm) x = std::copysign(std::pow(10.0, exponent(rng)), sign(rng));
@@ -364,6 +375,29 @@ TEST(ForwardedResults, WithARingAlsoForwardTheSlotsTheRingCouldHaveOverwritten) 
   EXPECT_FALSE(fw.ring_fits);
   fw.find(list, n, g);
   EXPECT_FALSE(fw.ring_fits) << "no ring";
+}
+
+// The rings' bound at its edge, on a list of one slot a row, slot i the pair
+// (i, i + d) with d = 64, 65, 66 in turn: with a pair pass 64 rows past the
+// gathering particle, slot i + 128 is the newest written when i + d gathers
+// at d = 64, so a ring of 128 slots still holds slot i (not forwarded); at 65
+// and 66 the ring has overwritten it (forwarded). A ring of 64 slots holds the
+// 64 own rows' slots; one of 32 does not.
+TEST(ForwardedResults, TheRingsBoundForwardsASlotJustWhenTheRingHasOverwrittenIt) {
+  const std::size_t n = 400, rows_with_pairs = 200, ring = 128, reach = 64;
+  std::vector<std::vector<std::int32_t>> rows(rows_with_pairs);
+  for (std::size_t i = 0; i < rows_with_pairs; ++i) rows[i] = {static_cast<std::int32_t>(i + 64 + i % 3)};
+  const PairList list = listOfRows(n, rows);
+  ForwardedResults fw;
+  fw.find(list, n, n, ring, reach);  // the distance forwards nothing
+  const std::set<std::int32_t> forwarded(fw.copy_slot.begin(), fw.copy_slot.end());
+  for (std::int32_t k = 0; k < 60; ++k)  // slots whose gather lies 64 rows before the last row with a pair
+    EXPECT_EQ(forwarded.count(k), k % 3 == 0 ? 0u : 1u) << "slot " << k;
+  EXPECT_TRUE(fw.ring_fits);
+  fw.find(list, n, n, 64, reach);
+  EXPECT_TRUE(fw.ring_fits) << "64 own slots in a ring of 64";
+  fw.find(list, n, n, 32, reach);
+  EXPECT_FALSE(fw.ring_fits) << "64 own slots in a ring of 32";
 }
 
 // The segmented sum reading own and near slots from a ring (slot k at
