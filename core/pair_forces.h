@@ -57,20 +57,21 @@ struct PartialChunk {
 };
 
 // Stores the transpose of the 4x4 matrix whose rows are a, b, c, d: column q
-// of it goes to oq[0..3].
+// of it goes to oq[0..3]. (__builtin_shufflevector: g++ from 12 and clang
+// have it, so that clang builds the engine for scripts/tsan.)
 inline void storeTransposed(Record a, Record b, Record c, Record d, double* o0, double* o1, double* o2, double* o3) {
-  const Record ab_even = __builtin_shuffle(a, b, RecordMask{0, 4, 2, 6});
-  const Record ab_odd = __builtin_shuffle(a, b, RecordMask{1, 5, 3, 7});
-  const Record cd_even = __builtin_shuffle(c, d, RecordMask{0, 4, 2, 6});
-  const Record cd_odd = __builtin_shuffle(c, d, RecordMask{1, 5, 3, 7});
-  storeRecord(o0, __builtin_shuffle(ab_even, cd_even, RecordMask{0, 1, 4, 5}));
-  storeRecord(o1, __builtin_shuffle(ab_odd, cd_odd, RecordMask{0, 1, 4, 5}));
-  storeRecord(o2, __builtin_shuffle(ab_even, cd_even, RecordMask{2, 3, 6, 7}));
-  storeRecord(o3, __builtin_shuffle(ab_odd, cd_odd, RecordMask{2, 3, 6, 7}));
+  const Record ab_even = __builtin_shufflevector(a, b, 0, 4, 2, 6);
+  const Record ab_odd = __builtin_shufflevector(a, b, 1, 5, 3, 7);
+  const Record cd_even = __builtin_shufflevector(c, d, 0, 4, 2, 6);
+  const Record cd_odd = __builtin_shufflevector(c, d, 1, 5, 3, 7);
+  storeRecord(o0, __builtin_shufflevector(ab_even, cd_even, 0, 1, 4, 5));
+  storeRecord(o1, __builtin_shufflevector(ab_odd, cd_odd, 0, 1, 4, 5));
+  storeRecord(o2, __builtin_shufflevector(ab_even, cd_even, 2, 3, 6, 7));
+  storeRecord(o3, __builtin_shufflevector(ab_odd, cd_odd, 2, 3, 6, 7));
 }
 
 // The first three lanes of a, the fourth of b.
-inline Record withLastOf(Record a, Record b) { return __builtin_shuffle(a, b, RecordMask{0, 1, 2, 7}); }
+inline Record withLastOf(Record a, Record b) { return __builtin_shufflevector(a, b, 0, 1, 2, 7); }
 
 // One pair's inputs as three records: (dx, dy, dz, r_i), (spin, r_j),
 // (dv, 1/m_i + 1/m_j). Whole-record loads: six per pair instead of twenty.
