@@ -410,6 +410,11 @@ void System::stepWave() {
     for (Wall& w : walls_at[k])
       for (std::size_t j = 0; j < k; ++j) w.advance(motion_.dt);
   const WaveParts parts{particles_, pairs_, candidates_, wall_contacts_, built_at_};
+  // The fronts write the force list, and an update within the wave (never
+  // before front 0 has passed the rows it reads) must keep the pairs whose
+  // results a later front has yet to gather: current by then, whatever the
+  // step before the wave kept.
+  pair_forces_current_ = true;
   // The fronts' reach, kept while the force list stays (and so the
   // candidates: a loaded or refreshed list has a new serial).
   const std::size_t blocks = (particles_.size() + kBlockSize - 1) / kBlockSize;
@@ -448,7 +453,7 @@ void System::stepWave() {
   }
   steps_ += kWaveSteps;
   ++waves_;
-  pair_forces_current_ = true, pair_forces_asked_ = false;  // a wave's fronts write the force list
+  pair_forces_asked_ = false;
   updates_in_waves_ += static_cast<std::uint64_t>(outcome.updates);
 }
 

@@ -140,7 +140,7 @@ namespace {
 // a step per m/s, the skin 2 um). In a wave front 0 computes the pair (i, j)
 // and moves i; front 1's check of block 0 sees it, and the lists are
 // searched while front 0 has yet to move j.
-System pendingContact(double speed, System::WaveSchedule schedule) {
+System pendingContact(double speed, System::WaveSchedule schedule, bool in_rings = false) {
   SystemParams sp;
   sp.skin = 2e-6;
   sp.sort_by_cell = false;
@@ -162,6 +162,12 @@ System pendingContact(double speed, System::WaveSchedule schedule) {
   add(Eigen::Vector3d(-1.99 * r, 0.0, 0.0));  // j, touching i
   s.setTimeStep(1e-7);
   s.setWaveSchedule(schedule);
+  if (in_rings) {  // the step before keeps its pair results in rings, not in the force list
+    s.setStepSchedule(System::StepSchedule::Fused);
+    s.setFarResultsForwarding(0, 64);
+    s.setPairForcesKept(System::PairForces::WhenAsked);
+    s.setResultRings(2048, 1);
+  }
   s.step();
   s.particles().vel(0)[512] = speed;
   return s;
@@ -185,14 +191,19 @@ TEST(StepWave, AParticleFasterThanTheSkinIsAnError) {
 // The same with i moving less than the skin, the pair's force still to be
 // gathered when the lists are searched: it stays, and the bits are those of
 // the steps one at a time.
+// Also after a step that kept its results in rings, which leaves older ones
+// in the force list: the wave's fronts have written the pair's by then.
 TEST(StepWave, ASearchInAWaveKeepsAContactStillToBeGathered) {
-  const auto pair = [](System::WaveSchedule schedule) {
-    System s = pendingContact(12.0, schedule);  // 1.2 um a step: past half the skin, within the skin
-    s.run(3);
-    return s;
-  };
-  const System one = pair(System::WaveSchedule::Never), wave = pair(System::WaveSchedule::Always);
-  EXPECT_EQ(wave.waveCount(), 1u);
-  EXPECT_GE(wave.searchesInWaves(), 1u);
-  EXPECT_TRUE(sameBits(particleColumns(one), particleColumns(wave)));
+  for (const bool in_rings : {false, true}) {
+    const auto pair = [in_rings](System::WaveSchedule schedule) {
+      System s = pendingContact(12.0, schedule, in_rings);  // 1.2 um a step: past half the skin, within the skin
+      EXPECT_EQ(s.pairForcesCurrent(), !in_rings);
+      s.run(3);
+      return s;
+    };
+    const System one = pair(System::WaveSchedule::Never), wave = pair(System::WaveSchedule::Always);
+    EXPECT_EQ(wave.waveCount(), 1u) << "in rings: " << in_rings;
+    EXPECT_GE(wave.searchesInWaves(), 1u) << "in rings: " << in_rings;
+    EXPECT_TRUE(sameBits(particleColumns(one), particleColumns(wave))) << "in rings: " << in_rings;
+  }
 }
