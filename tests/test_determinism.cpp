@@ -187,7 +187,9 @@ TEST(Determinism, ResultRingsShortRunGivesTheBitsOfTwoPasses) {
   for (const Rings rings : {Rings{4096, 2}, Rings{4096, 2, true}, Rings{8192, 4, true}})
     for (int threads : {1, 2}) {
       const Snapshot ringed = runPacking(threads, true, std::size_t{1} << 30, 300, rings);
-      const std::string what = std::to_string(threads) + " threads, " + std::to_string(rings.slots) + " slots";
+      const std::string what = std::to_string(threads) + " threads, " + std::to_string(rings.slots) + " slots, " +
+                               std::to_string(rings.run_ahead_blocks) + " blocks" +
+                               (rings.always_run_ahead ? " ahead at every block" : "");
       EXPECT_TRUE(ringed.last_step_in_rings) << what;
       EXPECT_TRUE(bitwiseEqual(two_passes.state, ringed.state)) << what;
       EXPECT_TRUE(bitwiseEqual(two_passes.forces, ringed.forces)) << what;
