@@ -8,7 +8,6 @@
 namespace dem {
 
 void requireCurrentLists(const System& system);
-void requirePairForces(const System& system);
 
 namespace {
 

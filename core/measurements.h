@@ -9,6 +9,11 @@
 
 namespace dem {
 
+// Throws std::logic_error, naming the remedies, unless the lists are current
+// and the force list holds the last step's pair forces (System::PairForces):
+// the check of every measurement below that reads them.
+void requirePairForces(const System& system);
+
 // Love-Weber average stress of the particles whose centres lie in the region:
 // sigma = -(1/V) sum_p sum_c (x_c - x_p) (x) f_c, over every pair and wall
 // contact of those particles (Pa, compression positive).

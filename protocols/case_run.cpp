@@ -137,10 +137,7 @@ ParticleSnapshot takeSnapshot(const System& system, const std::string& phase, bo
       s.angular_velocity[3 * i + c] = p.angVel(c)[i];
     }
   if (contacts && system.neighboursCurrent()) {
-    if (!system.pairForcesCurrent())
-      throw std::logic_error(
-          "snapshot of contact forces the last step did not keep (System::PairForces::WhenAsked): call "
-          "keepPairForcesOfNextStep() before that step, or computeForces()");
+    requirePairForces(system);
     const PairList& pairs = system.pairs();
     for (std::size_t k = 0; k < pairs.size(); ++k) {
       if (!pairs.carriesForce(k)) continue;
