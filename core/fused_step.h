@@ -140,9 +140,9 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     const auto blockBegin = [&](std::size_t b) { return range_begin + b * kBlockSize; };
     const auto blockEnd = [&](std::size_t b) { return std::min(range_end, blockBegin(b) + kBlockSize); };
     // The thread's results go to its ring, or to the force list.
-    auto ring_pv = pv;
+    auto thread_pv = pv;
     if (use_rings)
-      ring_pv.out = loop.rings.ring[static_cast<std::size_t>(t)].data(), ring_pv.out_mask = loop.rings.mask();
+      thread_pv.out = loop.rings.ring[static_cast<std::size_t>(t)].data(), thread_pv.out_mask = loop.rings.mask();
     const auto pairRowsInto = [&](const auto& view, std::size_t begin, std::size_t end) {
       if (begin >= end) return;
       detail::pairBlock(law, view, motion.dt, static_cast<std::size_t>(row[begin]), static_cast<std::size_t>(row[end]));
@@ -150,13 +150,13 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
       // copied before the sign that they are done.
       if (forward) loop.forwarded.copyFrom(view.out, row[begin], row[end], view.out_mask);
     };
-    const auto pairRows = [&](std::size_t begin, std::size_t end) { pairRowsInto(ring_pv, begin, end); };
+    const auto pairRows = [&](std::size_t begin, std::size_t end) { pairRowsInto(thread_pv, begin, end); };
     // The reaching rows' results went to the force list, where later threads
     // read them; the ring gets them when the block's other rows get theirs.
     const auto ringCopy = [&](std::size_t begin, std::size_t end) {
       if (!use_rings) return;
       for (std::int32_t k = row[begin]; k < row[end]; ++k)
-        ring_pv.out[static_cast<std::size_t>(k) & ring_pv.out_mask] = pv.out[k];
+        thread_pv.out[static_cast<std::size_t>(k) & thread_pv.out_mask] = pv.out[k];
     };
 
     // First the rows reaching a later thread's particles (the last thread has none).
@@ -213,10 +213,10 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
       own_view.slots.forwarded = &forwarded_entries;
       own_view.segmented_slot_sums = true, own_view.partner_prefetch_entries = 0;
       if (use_rings) {
-        own_view.slots.ring = ring_pv.out, own_view.slots.ring_mask = ring_pv.out_mask;
+        own_view.slots.ring = thread_pv.out, own_view.slots.ring_mask = thread_pv.out_mask;
         // Near slots of earlier threads (in the list) lie within the forwarding distance.
-        own_view.slots.ring_low = row[range_begin];
-        own_view.slots.ring_low_reach = t == 0 ? 0 : range_begin + std::min(n, loop.forward_distance);
+        own_view.slots.list_slots_below = row[range_begin];
+        own_view.slots.list_readers_below = t == 0 ? 0 : range_begin + std::min(n, loop.forward_distance);
       }
     }
     bool may_move = t == 0;

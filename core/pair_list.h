@@ -64,12 +64,12 @@ struct SlotView {
   const ForwardedEntries* forwarded = nullptr;
   // With `forwarded`, the fused step's own and near slot results: slot k's at
   // ring[k & ring_mask] (a thread's ring, result_rings.h; or `slot`, mask all
-  // ones), but slots below ring_low (earlier threads' rows) in `slot`; only
-  // the particles below ring_low_reach may read those.
+  // ones), but slots below list_slots_below (earlier threads' rows) in `slot`; only
+  // the particles below list_readers_below may read those.
   const PairResult* ring = nullptr;
   std::size_t ring_mask = ~std::size_t{0};
-  std::int32_t ring_low = 0;
-  std::size_t ring_low_reach = 0;
+  std::int32_t list_slots_below = 0;
+  std::size_t list_readers_below = 0;
 
   // Where partner slot k's result is read, given the next handed copy h;
   // moves h on past it if it was handed. A select, not a branch: a

@@ -63,7 +63,7 @@ inline void prefetchPartnerSlot(const SlotView& v, std::size_t q) {
 // For q in [from, to): adds (or, kPartner, subtracts the force and adds the
 // arm of) the result results[slot_of(q) & mask] to the sum of particle
 // owner_of(q) - begin; a partner slot read where SlotView::partnerResult says
-// (kHanded), or, kLowFromList, one below v.ring_low from v.slot. With kPrefetch (partner
+// (kHanded), or, kLowFromList, one below v.list_slots_below from v.slot. With kPrefetch (partner
 // entries only) it asks for the slot kPartnerPrefetchDistance entries on, below
 // entry `prefetch_before`. Entries of one particle are consecutive. Always
 // inlined (as is its caller's lambda): once system.cpp also held the waves
@@ -84,7 +84,7 @@ template <bool kPartner, bool kHanded, bool kPrefetch, bool kLowFromList = false
     const std::int32_t k = slot_of(q);
     // force[3] then arm[3], contiguous
     const PairResult* at = results + (static_cast<std::size_t>(k) & mask);
-    if constexpr (kLowFromList) at = k < v.ring_low ? v.slot + k : at;
+    if constexpr (kLowFromList) at = k < v.list_slots_below ? v.slot + k : at;
     const double* r = kHanded ? v.partnerResult(k, h)->force : at->force;
     double* s = out.sum(static_cast<std::size_t>(owner_of(q)) - begin);
     storeRecord(s, loadRecord(s) + reinterpret_cast<Record>(reinterpret_cast<RecordMask>(loadRecord(r)) ^ sign_bits));
@@ -135,7 +135,7 @@ template <bool kPartner, bool kHanded, bool kPrefetch, bool kLowFromList = false
         [](std::size_t e) { return static_cast<std::int32_t>(e); }, [&fw](std::size_t e) { return fw.owner[e]; }, begin,
         out);
     // The near slots: in the ring, or, for the particles that may read earlier
-    // threads' slots, below ring_low in the force list.
+    // threads' slots, below list_slots_below in the force list.
     const auto near = [&]<bool kLowFromList>() __attribute__((always_inline)) {
       detail::addSlotsToSums<true, false, false, kLowFromList>(
           v, ring ? v.ring : v.slot, at(fw.near_chunk_start, chunk), at(fw.near_chunk_start, chunk + 1),
@@ -143,7 +143,7 @@ template <bool kPartner, bool kHanded, bool kPrefetch, bool kLowFromList = false
           [&fw, begin](std::size_t q) { return begin + fw.near_owner[q]; }, begin, out, 0,
           ring ? v.ring_mask : ~std::size_t{0});
     };
-    if (ring && begin < v.ring_low_reach) {
+    if (ring && begin < v.list_readers_below) {
       near.template operator()<true>();
     } else {
       near.template operator()<false>();

@@ -401,10 +401,10 @@ TEST(ForwardedResults, TheRingsBoundForwardsASlotJustWhenTheRingHasOverwrittenIt
 }
 
 // The segmented sum reading own and near slots from a ring (slot k at
-// ring[k & mask]) and, for chunks that may, the slots below ring_low from the
+// ring[k & mask]) and, for chunks that may, the slots below list_slots_below from the
 // list: the bits of each particle's own accumulation over the slots, and
 // nothing read from where a slot is not (everything else in the ring, and the
-// list's slots at ring_low and above, poisoned).
+// list's slots at list_slots_below and above, poisoned).
 TEST(SlotSums, ARingAndTheSlotsBelowItsLowGiveTheBitsOfTheSlots) {
   std::mt19937_64 rng(23);
   const std::size_t n = 1000, g = 150, ring_slots = 2048;  // a chunk reads rows within 278: no two of its slots alias
@@ -422,7 +422,7 @@ TEST(SlotSums, ARingAndTheSlotsBelowItsLowGiveTheBitsOfTheSlots) {
   SlotView v = poisoned.slots();
   v.forwarded = &entries;
   v.ring = ring.data(), v.ring_mask = ring_slots - 1;
-  v.ring_low = list.row_start[range_begin], v.ring_low_reach = range_begin + g;
+  v.list_slots_below = list.row_start[range_begin], v.list_readers_below = range_begin + g;
   const SlotView plain = list.slots();
   std::size_t low_reads = 0;
   for (std::size_t begin = range_begin; begin < n; begin += kChunkSize) {
@@ -431,13 +431,13 @@ TEST(SlotSums, ARingAndTheSlotsBelowItsLowGiveTheBitsOfTheSlots) {
     std::fill(std::begin(nan_result.force), std::end(nan_result.force), NAN);
     std::fill(std::begin(nan_result.arm), std::end(nan_result.arm), NAN);
     std::fill(ring.begin(), ring.end(), nan_result);
-    // What the chunk reads from the ring: its own slots and its near slots at ring_low and above.
+    // What the chunk reads from the ring: its own slots and its near slots at list_slots_below and above.
     for (std::int32_t k = list.row_start[begin]; k < list.row_start[end]; ++k)
       ring[static_cast<std::size_t>(k) & v.ring_mask] = list.result[static_cast<std::size_t>(k)];
     const std::size_t chunk = begin / kChunkSize;
     for (std::int32_t q = fw.near_chunk_start[chunk]; q < fw.near_chunk_start[chunk + 1]; ++q) {
       const std::int32_t k = fw.near_slot[static_cast<std::size_t>(q)];
-      if (k >= v.ring_low)
+      if (k >= v.list_slots_below)
         ring[static_cast<std::size_t>(k) & v.ring_mask] = list.result[static_cast<std::size_t>(k)];
       else
         ++low_reads;
