@@ -68,7 +68,12 @@ inline double median(std::vector<double> v) {
 
 // Runs body() once per benchmark iteration and returns the loop's wall-clock
 // time, s (the same span Google Benchmark times, for counters it cannot
-// express: an inverted rate would print with a unit of seconds).
+// express: an inverted rate would print with a unit of seconds). The step
+// benchmarks take a new system's first step before it, untimed: that step
+// also does what a run does once, or once a new force list (the far results
+// to forward found, the rings' and buffers' fresh pages touched): at 1M on
+// one thread 90 ms against 37 for the next (the sweep's first_step_ms),
+// which in the 15 steps the sweep times there would add a tenth.
 template <class Body>
 double timedLoop(benchmark::State& state, Body&& body) {
   return secondsOf([&] {

@@ -25,9 +25,11 @@ void sweepBenchmark(benchmark::State& state, std::int64_t target, std::int64_t t
     system.setLayeredCells(true);
     system.updateNeighbours();  // the sort, before the timed loop
   }
+  const double first_s = secondsOf([&] { system.step(); });  // not in the loop (timedLoop, bench_support.h)
   const std::uint64_t alone_before = system.stepsOnOneThread();
   const double loop_s = timedLoop(state, [&] { system.step(); });
   setParticleCounters(state, system.particles().size(), loop_s);
+  state.counters["first_step_ms"] = 1e3 * first_s;
   setListCounters(state, system);
   // How the team's steps ran; a small system's steps alone (System's team
   // choice) run fused whatever this says, and "alone" is their share.
@@ -44,6 +46,7 @@ void sweepRunBenchmark(benchmark::State& state, std::int64_t target, std::int64_
   System system = warmedUpSystem(sweepPacking(target), 0);
   system.setLayeredCells(true);
   system.updateNeighbours();  // the sort, before the timed loop
+  system.run(kWaveSteps);     // untimed, as a first step (timedLoop, bench_support.h)
   const std::uint64_t waves_before = system.waveCount();
   const double loop_s = timedLoop(state, [&] { system.run(kWaveSteps); });
   setParticleCounters(state, system.particles().size(), loop_s, kWaveSteps);
