@@ -1,12 +1,11 @@
 // The size target's ratio (issue 3: the cost per particle-step at 1M within
 // 15 % of 15k), timed in pairs. Each iteration times a run of steps of the
 // race's 15k packing, one step of a large sweep packing (after an untimed
-// one: a large run's steady state) and another run of 15k steps (after an
-// untimed step: the large one has pushed the small packing out of the
-// caches), each 15k run about half the large step's particle-steps, and
-// takes the ratio of the large step's cost per particle-step to the 15k
-// runs'; `ratio` is the median of those ratios (large over 15k: the target
-// asks for 1.15 or less). An iteration in which either system updated its
+// one: a large run's steady state) and another run of 15k steps (after
+// kSmallSettleSteps untimed ones, below), each 15k run about half the large
+// step's particle-steps, and takes the ratio of the large step's cost per
+// particle-step to the 15k runs'; `ratio` is the median of those ratios
+// (large over 15k: the target asks for 1.15 or less). An iteration in which either system updated its
 // lists during a timed span is left out (`used` counts the others): the
 // small one runs about seventy times as many steps, and would take nearly
 // all the refreshes.
@@ -26,6 +25,14 @@
 
 namespace dem::bench {
 namespace {
+
+// Untimed 15k steps after the large one, before the 15k run resumes its
+// steady state: on 2 threads the 15k step took 20-30 steps to come back to
+// it after a large step (at 1M 30 ns a particle-step, then 26, 24, ... and
+// 17.3 from about the 20th on; after one untimed step, its runs of 4 and 33
+// steps read 21.7 and 19.2 against 17.9 for the steady step), on 1 thread 2-3
+// (docs/performance.md, "The 15k runs' settling").
+constexpr int kSmallSettleSteps = 32;
 
 void sizeRatioBenchmark(benchmark::State& state, std::int64_t large, std::int64_t threads) {
   useThreads(threads);
@@ -50,13 +57,14 @@ void sizeRatioBenchmark(benchmark::State& state, std::int64_t large, std::int64_
     return s;
   };
   std::vector<double> ratios, small_ns, big_ns;  // ns per particle-step
-  small.step();  // untimed, as before each run (an iteration's first follows the last one's run)
+  for (int k = 0; k < kSmallSettleSteps; ++k)
+    small.step();  // untimed (later iterations' first runs follow the last ones')
   for (auto _ : state) {
     clean = true;
     const double before = timed(smallRun);
     big.step();
     const double big_s = timed([&] { big.step(); });
-    small.step();
+    for (int k = 0; k < kSmallSettleSteps; ++k) small.step();
     const double after = timed(smallRun);
     if (!clean) continue;
     small_ns.push_back(1e9 * (before + after) / (2.0 * small_steps * n_small));
