@@ -25,8 +25,12 @@ void abBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads) 
   const char* spec = std::getenv("DEM_AB_V");
   const int variant = spec ? std::atoi(spec) : 0;
   std::vector<char> junk(512u << 20, 1);
+  if (variant == 4) {
+    for (int k = 0; k < 400; ++k) small.step();  // learn a split, then keep it
+    scratch_freeze_split = 1;
+  }
   for (auto _ : state) {
-    if (variant == 0) big.step();
+    if (variant == 0 || variant == 4) big.step();
     if (variant == 1) {
       for (std::size_t i = 0; i < junk.size(); i += 64) junk[i] = static_cast<char>(junk[i] + 1);
     }
@@ -36,6 +40,7 @@ void abBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads) 
     }
     for (int k = 0; k < kSteps; ++k) at[k].push_back(1e9 * secondsOf([&] { small.step(); }) / ns);
   }
+  scratch_freeze_split = 0;
   for (int k = 0; k < kSteps; ++k) state.counters["t" + std::to_string(100 + k).substr(1)] = median(at[k]);
   // The large system's steps, one by one, after a run of 48 small ones.
   std::vector<std::vector<double>> big_at(6);
