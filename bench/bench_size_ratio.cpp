@@ -5,10 +5,10 @@
 // kSmallSettleSteps untimed ones, below), each 15k run about half the large
 // step's particle-steps, and takes the ratio of the large step's cost per
 // particle-step to the 15k runs'; `ratio` is the median of those ratios
-// (large over 15k: the target asks for 1.15 or less). An iteration in which either system updated its
-// lists during a timed span is left out (`used` counts the others): the
-// small one runs about seventy times as many steps, and would take nearly
-// all the refreshes.
+// (large over 15k: the target asks for 1.15 or less). An iteration in which
+// either system updated its lists during a timed span is left out (`used`
+// counts the others): the small one runs many times as many steps, and
+// would take nearly all the refreshes.
 //
 // Why in pairs: on these shared VMs the same step's cost drifts by up to a
 // factor of two within minutes (docs/performance.md), far more than the 15 %
@@ -26,12 +26,14 @@
 namespace dem::bench {
 namespace {
 
-// Untimed 15k steps after the large one, before the 15k run resumes its
-// steady state: on 2 threads the 15k step took 20-30 steps to come back to
-// it after a large step (at 1M 30 ns a particle-step, then 26, 24, ... and
-// 17.3 from about the 20th on; after one untimed step, its runs of 4 and 33
-// steps read 21.7 and 19.2 against 17.9 for the steady step), on 1 thread 2-3
-// (docs/performance.md, "The 15k runs' settling").
+// Untimed 15k steps between the large step and the 15k run after it, so
+// that the run times the 15k step's steady cost: on 2 threads the 15k step
+// took 20-30 steps to come back to it after a 1M step (30 ns a particle-step,
+// then 26, 25, ..., 17.3 from about the 24th on), on 1 thread 2-10. After one
+// untimed step, as before, the 15k runs read 19.2 ns in the 1M pairs and 21.8
+// in the 128k ones against 17.9 for the steady step (docs/performance.md,
+// "The 15k runs' settling"). The run before the large step follows the last
+// iteration's run after it, settled.
 constexpr int kSmallSettleSteps = 32;
 
 void sizeRatioBenchmark(benchmark::State& state, std::int64_t large, std::int64_t threads) {

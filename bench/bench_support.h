@@ -72,7 +72,7 @@ inline double median(std::vector<double> v) {
 // benchmarks take a new system's first step before it, untimed: that step
 // also does what a run does once, or once a new force list (the far results
 // to forward found, the rings' and buffers' fresh pages touched): at 1M on
-// one thread 90 ms against 37 for the next (the sweep's first_step_ms),
+// one thread 90-94 ms against 37 for the next (the sweep's first_step_ms),
 // which in the 15 steps the sweep times there would add a tenth.
 template <class Body>
 double timedLoop(benchmark::State& state, Body&& body) {

@@ -215,8 +215,8 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
       if (use_rings) {
         own_view.slots.ring = thread_pv.out, own_view.slots.ring_mask = thread_pv.out_mask;
         // Near slots of earlier threads (in the list) lie within the forwarding distance.
-        own_view.slots.list_slots_below = row[range_begin];
-        own_view.slots.list_readers_below = t == 0 ? 0 : range_begin + std::min(n, loop.forward_distance);
+        own_view.slots.list_slot_end = row[range_begin];
+        own_view.slots.list_reader_end = t == 0 ? 0 : range_begin + std::min(n, loop.forward_distance);
       }
     }
     bool may_move = t == 0;

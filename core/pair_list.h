@@ -64,12 +64,12 @@ struct SlotView {
   const ForwardedEntries* forwarded = nullptr;
   // With `forwarded`, the fused step's own and near slot results: slot k's at
   // ring[k & ring_mask] (a thread's ring, result_rings.h; or `slot`, mask all
-  // ones), but slots below list_slots_below (earlier threads' rows) in `slot`; only
-  // the particles below list_readers_below may read those.
+  // ones), but the slots of earlier threads' rows, [0, list_slot_end), in
+  // `slot`, read only by the particles below list_reader_end.
   const PairResult* ring = nullptr;
   std::size_t ring_mask = ~std::size_t{0};
-  std::int32_t list_slots_below = 0;
-  std::size_t list_readers_below = 0;
+  std::int32_t list_slot_end = 0;
+  std::size_t list_reader_end = 0;
 
   // Where partner slot k's result is read, given the next handed copy h;
   // moves h on past it if it was handed. A select, not a branch: a

@@ -63,12 +63,12 @@ inline void prefetchPartnerSlot(const SlotView& v, std::size_t q) {
 // For q in [from, to): adds (or, kPartner, subtracts the force and adds the
 // arm of) the result results[slot_of(q) & mask] to the sum of particle
 // owner_of(q) - begin; a partner slot read where SlotView::partnerResult says
-// (kHanded), or, kLowFromList, one below v.list_slots_below from v.slot. With kPrefetch (partner
+// (kHanded), or, kEarlyFromList, one below v.list_slot_end from v.slot. With kPrefetch (partner
 // entries only) it asks for the slot kPartnerPrefetchDistance entries on, below
 // entry `prefetch_before`. Entries of one particle are consecutive. Always
 // inlined (as is its caller's lambda): once system.cpp also held the waves
 // of steps, g++ 12 left the prefetching variant out of line.
-template <bool kPartner, bool kHanded, bool kPrefetch, bool kLowFromList = false, class SlotOf, class OwnerOf>
+template <bool kPartner, bool kHanded, bool kPrefetch, bool kEarlyFromList = false, class SlotOf, class OwnerOf>
 [[gnu::always_inline]] inline void addSlotsToSums(const SlotView& v, const PairResult* results, std::size_t from,
                                                   std::size_t to, SlotOf slot_of, OwnerOf owner_of, std::size_t begin,
                                                   BlockSlotSums& out, std::size_t prefetch_before = 0,
@@ -84,7 +84,7 @@ template <bool kPartner, bool kHanded, bool kPrefetch, bool kLowFromList = false
     const std::int32_t k = slot_of(q);
     // force[3] then arm[3], contiguous
     const PairResult* at = results + (static_cast<std::size_t>(k) & mask);
-    if constexpr (kLowFromList) at = k < v.list_slots_below ? v.slot + k : at;
+    if constexpr (kEarlyFromList) at = k < v.list_slot_end ? v.slot + k : at;
     const double* r = kHanded ? v.partnerResult(k, h)->force : at->force;
     double* s = out.sum(static_cast<std::size_t>(owner_of(q)) - begin);
     storeRecord(s, loadRecord(s) + reinterpret_cast<Record>(reinterpret_cast<RecordMask>(loadRecord(r)) ^ sign_bits));
@@ -135,15 +135,15 @@ template <bool kPartner, bool kHanded, bool kPrefetch, bool kLowFromList = false
         [](std::size_t e) { return static_cast<std::int32_t>(e); }, [&fw](std::size_t e) { return fw.owner[e]; }, begin,
         out);
     // The near slots: in the ring, or, for the particles that may read earlier
-    // threads' slots, below list_slots_below in the force list.
-    const auto near = [&]<bool kLowFromList>() __attribute__((always_inline)) {
-      detail::addSlotsToSums<true, false, false, kLowFromList>(
+    // threads' slots, below list_slot_end in the force list.
+    const auto near = [&]<bool kEarlyFromList>() __attribute__((always_inline)) {
+      detail::addSlotsToSums<true, false, false, kEarlyFromList>(
           v, ring ? v.ring : v.slot, at(fw.near_chunk_start, chunk), at(fw.near_chunk_start, chunk + 1),
           [&fw](std::size_t q) { return fw.near_slot[q]; },
           [&fw, begin](std::size_t q) { return begin + fw.near_owner[q]; }, begin, out, 0,
           ring ? v.ring_mask : ~std::size_t{0});
     };
-    if (ring && begin < v.list_readers_below) {
+    if (ring && begin < v.list_reader_end) {
       near.template operator()<true>();
     } else {
       near.template operator()<false>();

@@ -401,11 +401,11 @@ TEST(ForwardedResults, TheRingsBoundForwardsASlotJustWhenTheRingHasOverwrittenIt
 }
 
 // The segmented sum reading own and near slots from a ring (slot k at
-// ring[k & mask]) and, for chunks that may, the slots below list_slots_below from the
+// ring[k & mask]) and, for chunks that may, the slots below list_slot_end from the
 // list: the bits of each particle's own accumulation over the slots, and
 // nothing read from where a slot is not (everything else in the ring, and the
-// list's slots at list_slots_below and above, poisoned).
-TEST(SlotSums, ARingAndTheSlotsBelowItsLowGiveTheBitsOfTheSlots) {
+// list's slots at list_slot_end and above, poisoned).
+TEST(SlotSums, ARingAndTheEarlierThreadsSlotsInTheListGiveTheBitsOfTheSlots) {
   std::mt19937_64 rng(23);
   const std::size_t n = 1000, g = 150, ring_slots = 2048;  // a chunk reads rows within 278: no two of its slots alias
   const PairList list = randomPairList(n, rng);
@@ -422,25 +422,25 @@ TEST(SlotSums, ARingAndTheSlotsBelowItsLowGiveTheBitsOfTheSlots) {
   SlotView v = poisoned.slots();
   v.forwarded = &entries;
   v.ring = ring.data(), v.ring_mask = ring_slots - 1;
-  v.list_slots_below = list.row_start[range_begin], v.list_readers_below = range_begin + g;
+  v.list_slot_end = list.row_start[range_begin], v.list_reader_end = range_begin + g;
   const SlotView plain = list.slots();
-  std::size_t low_reads = 0;
+  std::size_t list_reads = 0;
   for (std::size_t begin = range_begin; begin < n; begin += kChunkSize) {
     const std::size_t end = std::min(n, begin + kChunkSize);
     PairResult nan_result;
     std::fill(std::begin(nan_result.force), std::end(nan_result.force), NAN);
     std::fill(std::begin(nan_result.arm), std::end(nan_result.arm), NAN);
     std::fill(ring.begin(), ring.end(), nan_result);
-    // What the chunk reads from the ring: its own slots and its near slots at list_slots_below and above.
+    // What the chunk reads from the ring: its own slots and its near slots at list_slot_end and above.
     for (std::int32_t k = list.row_start[begin]; k < list.row_start[end]; ++k)
       ring[static_cast<std::size_t>(k) & v.ring_mask] = list.result[static_cast<std::size_t>(k)];
     const std::size_t chunk = begin / kChunkSize;
     for (std::int32_t q = fw.near_chunk_start[chunk]; q < fw.near_chunk_start[chunk + 1]; ++q) {
       const std::int32_t k = fw.near_slot[static_cast<std::size_t>(q)];
-      if (k >= v.list_slots_below)
+      if (k >= v.list_slot_end)
         ring[static_cast<std::size_t>(k) & v.ring_mask] = list.result[static_cast<std::size_t>(k)];
       else
-        ++low_reads;
+        ++list_reads;
     }
     BlockSlotSums sums;
     for (std::size_t m = 0; m < end - begin; ++m) {
@@ -455,5 +455,5 @@ TEST(SlotSums, ARingAndTheSlotsBelowItsLowGiveTheBitsOfTheSlots) {
       EXPECT_TRUE(sameBits(sums.sum(i - begin) + 3, a, 3)) << "particle " << i;
     }
   }
-  EXPECT_GT(low_reads, 0u) << "some chunks should read slots below the ring's low";
+  EXPECT_GT(list_reads, 0u) << "some chunks should read earlier threads' slots from the list";
 }
