@@ -67,7 +67,6 @@ System apparatusSystem(Apparatus a) {
 void apparatusBenchmark(benchmark::State& state, Apparatus a, std::int64_t threads) {
   useThreads(threads);
   System system = apparatusSystem(a);
-  system.step();  // untimed (timedLoop, bench_support.h)
   const double loop_s = timedLoop(state, [&] { system.step(); });
   setParticleCounters(state, system.particles().size(), loop_s);
   state.counters["wall_candidates"] = static_cast<double>(system.wallCandidates().size());

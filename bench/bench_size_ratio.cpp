@@ -59,14 +59,16 @@ void sizeRatioBenchmark(benchmark::State& state, std::int64_t large, std::int64_
     return s;
   };
   std::vector<double> ratios, small_ns, big_ns;  // ns per particle-step
-  for (int k = 0; k < kSmallSettleSteps; ++k)
-    small.step();  // untimed (later iterations' first runs follow the last ones')
+  const auto settleSmall = [&] {
+    for (int k = 0; k < kSmallSettleSteps; ++k) small.step();
+  };
+  settleSmall();  // untimed (later iterations' first runs follow the last ones')
   for (auto _ : state) {
     clean = true;
     const double before = timed(smallRun);
     big.step();
     const double big_s = timed([&] { big.step(); });
-    for (int k = 0; k < kSmallSettleSteps; ++k) small.step();
+    settleSmall();
     const double after = timed(smallRun);
     if (!clean) continue;
     small_ns.push_back(1e9 * (before + after) / (2.0 * small_steps * n_small));

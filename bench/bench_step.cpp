@@ -23,7 +23,6 @@ void stepBenchmark(benchmark::State& state, std::int64_t n, std::int64_t threads
   useThreads(threads);
   System system = warmedUpSystem(benchPacking(n), 0);
   if (two_passes) system.setStepSchedule(System::StepSchedule::TwoPasses);
-  system.step();  // untimed (timedLoop, bench_support.h)
   const double loop_s = timedLoop(state, [&] { system.step(); });
   setParticleCounters(state, system.particles().size(), loop_s);
   setListCounters(state, system);

@@ -66,16 +66,19 @@ inline double median(std::vector<double> v) {
   return v.size() % 2 == 1 ? v[m] : 0.5 * (v[m - 1] + v[m]);
 }
 
-// Runs body() once per benchmark iteration and returns the loop's wall-clock
-// time, s (the same span Google Benchmark times, for counters it cannot
-// express: an inverted rate would print with a unit of seconds). The step
-// benchmarks take a new system's first step before it, untimed: that step
-// also does what a run does once, or once a new force list (the far results
-// to forward found, the rings' and buffers' fresh pages touched): at 1M on
-// one thread 90-94 ms against 37 for the next (the sweep's first_step_ms),
-// which in the 15 steps the sweep times there would add a tenth.
+// Runs body() once untimed (its time, s, to *first_s if given), then once per
+// benchmark iteration, and returns the loop's wall-clock time, s (the same
+// span Google Benchmark times, for counters it cannot express: an inverted
+// rate would print with a unit of seconds). The untimed run keeps a new
+// system's first step out of the figure: that step also does what a run does
+// once, or once a new force list (the far results to forward found, the
+// rings' and buffers' fresh pages touched): at 1M on one thread 90-94 ms
+// against 37 for the next (the sweep's first_step_ms), which in the 15 steps
+// the sweep times there would add a tenth.
 template <class Body>
-double timedLoop(benchmark::State& state, Body&& body) {
+double timedLoop(benchmark::State& state, Body&& body, double* first_s = nullptr) {
+  const double first = secondsOf(body);
+  if (first_s) *first_s = first;
   return secondsOf([&] {
     for (auto _ : state) body();
   });

@@ -25,17 +25,19 @@ void sweepBenchmark(benchmark::State& state, std::int64_t target, std::int64_t t
     system.setLayeredCells(true);
     system.updateNeighbours();  // the sort, before the timed loop
   }
-  const double first_s = secondsOf([&] { system.step(); });  // not in the loop (timedLoop, bench_support.h)
   const std::uint64_t alone_before = system.stepsOnOneThread();
-  const double loop_s = timedLoop(state, [&] { system.step(); });
+  double first_s = 0.0;
+  const double loop_s = timedLoop(
+      state, [&] { system.step(); }, &first_s);
   setParticleCounters(state, system.particles().size(), loop_s);
   state.counters["first_step_ms"] = 1e3 * first_s;
   setListCounters(state, system);
   // How the team's steps ran; a small system's steps alone (System's team
-  // choice) run fused whatever this says, and "alone" is their share.
+  // choice) run fused whatever this says, and "alone" is their share (of
+  // the timed steps and timedLoop's untimed first).
   state.counters["fused"] = system.fusedPasses() ? 1.0 : 0.0;
   state.counters["alone"] =
-      static_cast<double>(system.stepsOnOneThread() - alone_before) / static_cast<double>(state.iterations());
+      static_cast<double>(system.stepsOnOneThread() - alone_before) / static_cast<double>(state.iterations() + 1);
 }
 
 // Steps as System::run takes them in the layered order
@@ -46,13 +48,12 @@ void sweepRunBenchmark(benchmark::State& state, std::int64_t target, std::int64_
   System system = warmedUpSystem(sweepPacking(target), 0);
   system.setLayeredCells(true);
   system.updateNeighbours();  // the sort, before the timed loop
-  system.run(kWaveSteps);     // untimed, as a first step (timedLoop, bench_support.h)
   const std::uint64_t waves_before = system.waveCount();
   const double loop_s = timedLoop(state, [&] { system.run(kWaveSteps); });
   setParticleCounters(state, system.particles().size(), loop_s, kWaveSteps);
   setListCounters(state, system);
-  state.counters["waves"] =
-      static_cast<double>(system.waveCount() - waves_before) / static_cast<double>(state.iterations());
+  state.counters["waves"] =  // a run's, timedLoop's untimed first included
+      static_cast<double>(system.waveCount() - waves_before) / static_cast<double>(state.iterations() + 1);
   state.counters["updates_in_waves"] = static_cast<double>(system.updatesInWaves());
 }
 
