@@ -135,10 +135,11 @@ class LinearSpringCoulomb {
     const double root_mk = kViscous ? std::sqrt(c.effective_mass * kn) : 0.0;
     const double cn = normal_dashpot_ * root_mk;
     const double cs = shear_dashpot_ * root_mk;
-    const double fn = std::max(0.0, kn * c.overlap - cn * vn);
+    // Without dashpots no zero term: its multiply and subtraction are not free.
+    const double fn = std::max(0.0, kViscous ? kn * c.overlap - cn * vn : kn * c.overlap);
 
     const Eigen::Vector3d s = shear + vt * dt;
-    Eigen::Vector3d ft = ks * s + cs * vt;
+    const Eigen::Vector3d ft = kViscous ? Eigen::Vector3d(ks * s + cs * vt) : Eigen::Vector3d(ks * s);
     // limit / |ft| as limit |ft| / |ft|^2, the root and the reciprocal side by side.
     const double ft_len2 = ft.squaredNorm();
     const double ft_len = std::sqrt(ft_len2);
@@ -146,21 +147,27 @@ class LinearSpringCoulomb {
     const double limit = mu * fn;
     const bool sliding = ft_len > limit;
     const double slip_scale = sliding ? limit * (ft_len * inv_ft_len2) : 1.0;
-    ft *= slip_scale;
-    // While sliding the spring holds what the slider allows (the dashpot keeps its share).
-    Eigen::Vector3d held = s;
-    if constexpr (kViscous) {
-      const double inv_ks = 1.0 / ks;
-      held.x() = sliding ? (ft.x() - cs * vt.x()) * inv_ks : s.x();
-      held.y() = sliding ? (ft.y() - cs * vt.y()) * inv_ks : s.y();
-      held.z() = sliding ? (ft.z() - cs * vt.z()) * inv_ks : s.z();
+    const bool touching = c.overlap > 0.0;
+    if constexpr (!kViscous) {
+      // One scale for the force and the spring: the slider's while sliding
+      // (ft = ks s, so the spring holds s scaled like ft), and 0 for a contact
+      // not touching, which forgets its history and gives no force (its fn is
+      // 0). Six multiplies a contact fewer than scaling each by a 0 or 1.
+      const double scale = touching ? slip_scale : 0.0;
+      shear = s * scale;
+      return ft * scale - fn * n;
     } else {
-      held *= slip_scale;  // ft = ks s, so ft / ks is s scaled like ft
+      // While sliding the spring holds what the slider allows (the dashpot keeps its share).
+      const Eigen::Vector3d ft_held = ft * slip_scale;
+      const double inv_ks = 1.0 / ks;
+      Eigen::Vector3d held;
+      held.x() = sliding ? (ft_held.x() - cs * vt.x()) * inv_ks : s.x();
+      held.y() = sliding ? (ft_held.y() - cs * vt.y()) * inv_ks : s.y();
+      held.z() = sliding ? (ft_held.z() - cs * vt.z()) * inv_ks : s.z();
+      const double touching_factor = touching ? 1.0 : 0.0;
+      shear = touching_factor * held;
+      return touching_factor * (ft_held - fn * n);
     }
-
-    const double touching = c.overlap > 0.0 ? 1.0 : 0.0;
-    shear = touching * held;
-    return touching * (ft - fn * n);
   }
 
   LinearSpringParams p_;

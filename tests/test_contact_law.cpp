@@ -47,6 +47,39 @@ TEST(ContactLaw, SeparatedSpheresFeelNothing) {
   EXPECT_EQ(coordination(s).contacts, 0u);
 }
 
+// A pair still in the force list but not touching forgets its shear spring
+// and gives no force, with or without dashpots (a dashpot's share of an
+// approaching pair, -cn vn > 0, must not act before the contact); touching
+// again, its spring starts from that step's own slip.
+template <class Law>
+void expectASeparatedPairForgetsItsShear(const Law& law) {
+  const double dt = 1e-7, u = 1e-3;  // s, m/s
+  ContactPoint c;
+  c.normal = Eigen::Vector3d(0, 0, 1);
+  c.radius_i = c.radius_j = 1e-4;
+  c.effective_mass = 1e-8;
+  c.overlap = -1e-8;
+  c.rel_velocity = Eigen::Vector3d(u, 0, -u);  // sliding and approaching
+  typename Law::History h(2e-8, -1e-8, 0.0);
+  Eigen::Vector3d f = law.pairForce(c, dt, h);
+  EXPECT_EQ(f.norm(), 0.0);
+  EXPECT_EQ(h.norm(), 0.0);
+  c.overlap = 1e-7;
+  c.rel_velocity = Eigen::Vector3d(u, 0, 0);
+  f = law.pairForce(c, dt, h);
+  const double ks = law.shearStiffness(law.pairNormalStiffness(c.radius_i, c.radius_j));
+  EXPECT_NEAR(h.x(), u * dt, 1e-12 * u * dt);
+  EXPECT_EQ(h.y(), 0.0);
+  EXPECT_NEAR(f.x(), ks * u * dt, 1e-9 * ks * u * dt + 2.0 * std::sqrt(ks * c.effective_mass) * u);
+}
+
+TEST(ContactLaw, APairNotTouchingForgetsItsShearAndGivesNoForce) {
+  expectASeparatedPairForgetsItsShear(LinearSpringCoulomb<false>(sandLaw()));
+  LinearSpringParams viscous = sandLaw();
+  viscous.normal_damping_ratio = viscous.shear_damping_ratio = 0.3;
+  expectASeparatedPairForgetsItsShear(LinearSpringCoulomb<true>(viscous));
+}
+
 TEST(ContactLaw, ShearForceGrowsWithStiffnessThenSlidesAtMuFn) {
   // Very heavy spheres, so the contact barely changes their motion: the upper
   // one slides over the lower at constant speed u.
