@@ -147,6 +147,31 @@ inline void contactGeometry(PairInputs& in, std::size_t n) {
   }
 }
 
+// Writes the results the force loop left in (dvx, dvy, dvz) and (sx, sy, sz)
+// to out[0 .. lanes) as records, four pairs at a time: six whole-vector and
+// half-vector stores instead of 24 single ones and their extractions.
+inline void storeResults(const PairInputs& in, std::size_t lanes, PairResult* out) {
+  for (std::size_t m = 0; m < lanes; m += 4) {
+    const Record fx = loadRecord(in.dvx + m), fy = loadRecord(in.dvy + m), fz = loadRecord(in.dvz + m);
+    const Record ax = loadRecord(in.sx + m), ay = loadRecord(in.sy + m), az = loadRecord(in.sz + m);
+    const Record xy_even = __builtin_shufflevector(fx, fy, 0, 4, 2, 6),
+                 xy_odd = __builtin_shufflevector(fx, fy, 1, 5, 3, 7);
+    const Record za_even = __builtin_shufflevector(fz, ax, 0, 4, 2, 6),
+                 za_odd = __builtin_shufflevector(fz, ax, 1, 5, 3, 7);
+    const Record yz_even = __builtin_shufflevector(ay, az, 0, 4, 2, 6),
+                 yz_odd = __builtin_shufflevector(ay, az, 1, 5, 3, 7);
+    double* o = out[m].force;  // four records of six doubles, contiguous
+    storeRecord(o + 0, __builtin_shufflevector(xy_even, za_even, 0, 1, 4, 5));
+    storeHalfRecord(o + 4, __builtin_shufflevector(yz_even, yz_even, 0, 1));
+    storeRecord(o + 6, __builtin_shufflevector(xy_odd, za_odd, 0, 1, 4, 5));
+    storeHalfRecord(o + 10, __builtin_shufflevector(yz_odd, yz_odd, 0, 1));
+    storeRecord(o + 12, __builtin_shufflevector(xy_even, za_even, 2, 3, 6, 7));
+    storeHalfRecord(o + 16, __builtin_shufflevector(yz_even, yz_even, 2, 3));
+    storeRecord(o + 18, __builtin_shufflevector(xy_odd, za_odd, 2, 3, 6, 7));
+    storeHalfRecord(o + 22, __builtin_shufflevector(yz_odd, yz_odd, 2, 3));
+  }
+}
+
 // The law over `lanes` pairs of a chunk (whole groups), with their histories
 // at h0..h2 and results at out, in three loops: geometry, the history's
 // rotation, the force.
@@ -189,9 +214,17 @@ template <class Law>
     }
     h0[m] = h[0], h1[m] = h[1], h2[m] = h[2];
     const Eigen::Vector3d a = nrm.cross(f);
-    out[m].force[0] = f.x(), out[m].force[1] = f.y(), out[m].force[2] = f.z();
-    out[m].arm[0] = a.x(), out[m].arm[1] = a.y(), out[m].arm[2] = a.z();
+    if constexpr (kRecordInOneRegister) {
+      // Into the chunk's spent inputs, one array per component, for
+      // storeResults to write whole records.
+      in.dvx[m] = f.x(), in.dvy[m] = f.y(), in.dvz[m] = f.z();
+      in.sx[m] = a.x(), in.sy[m] = a.y(), in.sz[m] = a.z();
+    } else {
+      out[m].force[0] = f.x(), out[m].force[1] = f.y(), out[m].force[2] = f.z();
+      out[m].arm[0] = a.x(), out[m].arm[1] = a.y(), out[m].arm[2] = a.z();
+    }
   }
+  if constexpr (kRecordInOneRegister) storeResults(in, lanes, out);
 }
 
 template <class Law>
