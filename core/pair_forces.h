@@ -162,7 +162,7 @@ inline void storeResults(const PairInputs& in, std::size_t lanes, PairResult* ou
                  za_odd = __builtin_shufflevector(fz, ax, 1, 5, 3, 7);
     const Record yz_even = __builtin_shufflevector(ay, az, 0, 4, 2, 6),
                  yz_odd = __builtin_shufflevector(ay, az, 1, 5, 3, 7);
-    double* o = out[m].force;  // four records of six doubles, contiguous
+    double* o = reinterpret_cast<double*>(out + m);  // four records of six doubles, contiguous
     storeRecord(o + 0, __builtin_shufflevector(xy_even, za_even, 0, 1, 4, 5));
     storeHalfRecord(o + 4, __builtin_shufflevector(yz_even, yz_even, 0, 1));
     storeRecord(o + 6, __builtin_shufflevector(xy_odd, za_odd, 0, 1, 4, 5));

@@ -48,9 +48,11 @@ TEST(ContactLaw, SeparatedSpheresFeelNothing) {
 }
 
 // A pair still in the force list but not touching forgets its shear spring
-// and gives no force, with or without dashpots (a dashpot's share of an
-// approaching pair, -cn vn > 0, must not act before the contact); touching
-// again, its spring starts from that step's own slip.
+// and gives no force. The pair below is so nearly touching, and approaching,
+// that with dashpots kn overlap - cn vn > 0: the dashpot must not act before
+// the contact. (Without dashpots the slider's cap, mu fn = 0, zeroes the
+// spring as well.) Touching again, the spring starts from that step's own
+// slip, and the shear force is ks u dt plus the shear dashpot's cs u.
 template <class Law>
 void expectASeparatedPairForgetsItsShear(const Law& law) {
   const double dt = 1e-7, u = 1e-3;  // s, m/s
@@ -58,8 +60,14 @@ void expectASeparatedPairForgetsItsShear(const Law& law) {
   c.normal = Eigen::Vector3d(0, 0, 1);
   c.radius_i = c.radius_j = 1e-4;
   c.effective_mass = 1e-8;
-  c.overlap = -1e-8;
+  c.overlap = -1e-11;
   c.rel_velocity = Eigen::Vector3d(u, 0, -u);  // sliding and approaching
+  const double kn = law.pairNormalStiffness(c.radius_i, c.radius_j), ks = law.shearStiffness(kn);
+  const double cn = 2.0 * law.params().normal_damping_ratio * std::sqrt(c.effective_mass * kn);
+  const double cs = 2.0 * law.params().shear_damping_ratio * std::sqrt(c.effective_mass * ks);
+  if (cn > 0.0) {
+    ASSERT_GT(kn * c.overlap + cn * u, 0.0) << "the dashpot alone would push the pair apart";
+  }
   typename Law::History h(2e-8, -1e-8, 0.0);
   Eigen::Vector3d f = law.pairForce(c, dt, h);
   EXPECT_EQ(f.norm(), 0.0);
@@ -67,10 +75,10 @@ void expectASeparatedPairForgetsItsShear(const Law& law) {
   c.overlap = 1e-7;
   c.rel_velocity = Eigen::Vector3d(u, 0, 0);
   f = law.pairForce(c, dt, h);
-  const double ks = law.shearStiffness(law.pairNormalStiffness(c.radius_i, c.radius_j));
   EXPECT_NEAR(h.x(), u * dt, 1e-12 * u * dt);
   EXPECT_EQ(h.y(), 0.0);
-  EXPECT_NEAR(f.x(), ks * u * dt, 1e-9 * ks * u * dt + 2.0 * std::sqrt(ks * c.effective_mass) * u);
+  const double expected = ks * u * dt + cs * u;  // N, sticking: far below mu kn overlap
+  EXPECT_NEAR(f.x(), expected, 1e-9 * expected);
 }
 
 TEST(ContactLaw, APairNotTouchingForgetsItsShearAndGivesNoForce) {
