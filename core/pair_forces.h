@@ -176,7 +176,7 @@ inline void storeResults(const PairInputs& in, std::size_t lanes, PairResult* ou
 
 // The law over `lanes` pairs of a chunk (whole groups), with their histories
 // at h0..h2 and results at out, in three loops: geometry, the history's
-// rotation, the force.
+// rotation, the force; with AVX a fourth stores the results (storeResults).
 template <class Law>
 [[gnu::always_inline]] inline void chunkForces(const Law& law, double dt, PairInputs& in, std::size_t lanes, double* h0,
                                                double* h1, double* h2, PairResult* out) {
