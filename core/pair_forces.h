@@ -154,22 +154,17 @@ inline void contactGeometry(PairInputs& in, std::size_t n) {
 // faster for it).
 inline void storeResults(const PairInputs& in, std::size_t lanes, PairResult* out) {
   for (std::size_t m = 0; m < lanes; m += 4) {
-    const Record fx = loadRecord(in.dvx + m), fy = loadRecord(in.dvy + m), fz = loadRecord(in.dvz + m);
-    const Record ax = loadRecord(in.sx + m), ay = loadRecord(in.sy + m), az = loadRecord(in.sz + m);
-    const Record xy_even = __builtin_shufflevector(fx, fy, 0, 4, 2, 6),
-                 xy_odd = __builtin_shufflevector(fx, fy, 1, 5, 3, 7);
-    const Record za_even = __builtin_shufflevector(fz, ax, 0, 4, 2, 6),
-                 za_odd = __builtin_shufflevector(fz, ax, 1, 5, 3, 7);
+    double* o = reinterpret_cast<double*>(out + m);  // four records of six doubles, contiguous
+    // Each record's first four doubles (force, arm x) are a column of the
+    // transpose; its last two (arm y, z) a pair of lanes of ay and az.
+    storeTransposed(loadRecord(in.dvx + m), loadRecord(in.dvy + m), loadRecord(in.dvz + m), loadRecord(in.sx + m), o,
+                    o + 6, o + 12, o + 18);
+    const Record ay = loadRecord(in.sy + m), az = loadRecord(in.sz + m);
     const Record yz_even = __builtin_shufflevector(ay, az, 0, 4, 2, 6),
                  yz_odd = __builtin_shufflevector(ay, az, 1, 5, 3, 7);
-    double* o = reinterpret_cast<double*>(out + m);  // four records of six doubles, contiguous
-    storeRecord(o + 0, __builtin_shufflevector(xy_even, za_even, 0, 1, 4, 5));
     storeHalfRecord(o + 4, __builtin_shufflevector(yz_even, yz_even, 0, 1));
-    storeRecord(o + 6, __builtin_shufflevector(xy_odd, za_odd, 0, 1, 4, 5));
     storeHalfRecord(o + 10, __builtin_shufflevector(yz_odd, yz_odd, 0, 1));
-    storeRecord(o + 12, __builtin_shufflevector(xy_even, za_even, 2, 3, 6, 7));
     storeHalfRecord(o + 16, __builtin_shufflevector(yz_even, yz_even, 2, 3));
-    storeRecord(o + 18, __builtin_shufflevector(xy_odd, za_odd, 2, 3, 6, 7));
     storeHalfRecord(o + 22, __builtin_shufflevector(yz_odd, yz_odd, 2, 3));
   }
 }
