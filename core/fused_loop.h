@@ -6,12 +6,14 @@
 #include <utility>
 #include <vector>
 
+#include "cut_lines.h"
 #include "displacement_watch.h"
 #include "forwarded_results.h"
 #include "handed_results.h"
 #include "parallel.h"
 #include "result_rings.h"
 #include "timed_choice.h"
+#include "wall_contact_list.h"
 
 namespace dem {
 
@@ -29,7 +31,9 @@ inline constexpr int kFusedSplitPeriod = 16;
 // each thread's runs of rows that reach a later thread's particles, and its
 // handed results (handed_results.h), both kept while the force list and the
 // thread's range stay; the forwarded far results (forwarded_results.h); each thread's signs that it has found its
-// handed slots and handed over its results this call; how far each thread's particles moved.
+// handed slots and handed over its results this call; the record lines of each thread's
+// particles that earlier threads read (cut_lines.h); how far each thread's particles moved;
+// the walls' totals summed on from thread to thread.
 struct FusedLoop {
   struct Reaching {
     std::uint64_t list_serial = 0;                          // PairList::serial the runs were found in (0: none)
@@ -50,9 +54,19 @@ struct FusedLoop {
   TimedChoice hand_over;
   std::vector<Reaching> reaching;        // [thread]
   std::vector<HandedResults> handed;     // [thread]: the copies of earlier threads' slots it gathers
+  std::vector<CutLines> cut_lines;       // [thread]: the record lines earlier threads read
   std::vector<Done> found;               // [thread]: the call for which its handed slots are found
   std::vector<Done> done;                // [thread]: the call whose reaching rows it has computed and handed over
   std::vector<PassDisplacement> travel;  // [thread]
+  // The walls' totals summed on from thread to thread (fusedStep): thread t's
+  // sums over the chunks up to its range's end, and the call for which it
+  // has them; the last thread's are the call's totals.
+  struct alignas(64) RunningWallSums {  // a cache line apart: each thread writes its own
+    std::vector<WallTotals> sums;
+  };
+  std::vector<RunningWallSums> wall_sums;  // [thread]
+  std::vector<Done> walls_summed;          // [thread]
+  std::size_t wall_totals_of = 0;          // the thread whose sums are the last call's totals
   std::uint64_t calls = 0;
   // The far results the pair pass forwards to their gather, for the list
   // they were found in, and where it does: beyond forward_beyond_particles
@@ -71,10 +85,15 @@ struct FusedLoop {
     split.prepare(threads);
     if (reaching.size() < count) reaching.resize(count);
     if (handed.size() < count) handed.resize(count);
+    if (cut_lines.size() < count) cut_lines.resize(count);
     if (found.size() < count) found.resize(count);
     if (done.size() < count) done.resize(count);
+    if (wall_sums.size() < count) wall_sums.resize(count);
+    if (walls_summed.size() < count) walls_summed.resize(count);
     travel.assign(count, PassDisplacement{});
   }
+  // The walls' totals of the last call: one per wall, summed over the chunks in order.
+  const std::vector<WallTotals>& wallTotals() const { return wall_sums[wall_totals_of].sums; }
 };
 
 }  // namespace dem

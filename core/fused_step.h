@@ -13,7 +13,10 @@
 // and then says so. A thread moves no particle before every earlier thread has
 // said so; until then it computes the pairs of its next blocks, which read only
 // its own particles. After that no thread reads another's particles, and each
-// moves a block as soon as its rows are done.
+// moves a block as soon as its rows are done (a later thread first computes a
+// few blocks' rows more while it asks for the lines across its cut,
+// cut_lines.h). At its end each thread adds its chunks' wall totals on to the
+// earlier threads' sums.
 //
 // The bits are those of the two passes: every pair and every particle is
 // computed by the same kernels, each particle's slots summed in the same
@@ -77,6 +80,17 @@ inline void findReachingRows(const std::int32_t* row, const std::int32_t* second
 // 128k level, and 1M 3.5 % slower, its 26k handed results a buffer of 1.25 MB
 // whose lines cost more than reading the slots where they lie.
 inline constexpr std::size_t kHandedResultsUpToParticles = 65536;
+// Once the earlier threads have computed their reaching rows, a later thread
+// computes the pairs of this many blocks beyond those holding the particles
+// they read before it moves any, while it asks for those particles' record
+// lines and its handed copies (cut_lines.h), so that the lines are there when
+// its first moves need them. On a Zen 5 whose cores were 275-400 ns apart,
+// 4 blocks made the race's 15k step on 2 threads 5 % faster than without
+// (both with the walls' totals summed on by the threads) and its 30k step
+// 2 %; 2 blocks less, 6 no more (docs/performance.md, "Lines across the cut
+// asked for ahead").
+inline constexpr std::size_t kCutRunAheadBlocks = 4;
+
 // A step that forwards never hands over (fusedStep's may_hand_over); this
 // only keeps the default sizes apart: up to 65,536 particles the threads
 // hand over, beyond it the step forwards.
@@ -182,6 +196,10 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     } else if (hand_over && t > 0 && !handed.foundFor(pairs.serial, range_begin, range_end)) {
       handed.find(pairs.slots(), pairs.serial, range_begin, range_end);
     }
+    // The record lines earlier threads read, kept like the handed slots.
+    CutLines& cut = loop.cut_lines[static_cast<std::size_t>(t)];
+    if (t > 0 && !forward && !cut.foundFor(pairs.serial, range_begin, range_end))
+      cut.find(pairs.slots(), pairs.serial, range_begin, range_end);
     sign(loop.found[static_cast<std::size_t>(t)]);
     for (const auto& [begin, end] : early) pairRowsInto(pv, begin, end);
     // Their results to every later thread that gathers them, then the sign
@@ -223,10 +241,29 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     PassDisplacement travel;
     auto next_early = early.begin();
     std::size_t pairs_next = 0, move_next = 0;
+    // Once the thread may move: the pairs of its next blocks up to
+    // cut_run_ahead_end, whose chunks ask for the lines across the cut.
+    LinesAhead lines_ahead;
+    std::size_t cut_run_ahead_end = 0;
+    const auto askForCutLines = [&] {
+      if (t == 0 || forward || cut.blocks == 0) return;
+      cut_run_ahead_end = std::min(blocks, std::max(pairs_next, cut.blocks) + kCutRunAheadBlocks);
+      lines_ahead.record_line = cut.record_line.data();
+      lines_ahead.record_line_end = lines_ahead.record_line + cut.record_line.size();
+      lines_ahead.pos = v.pos, lines_ahead.vel = v.vel, lines_ahead.spin = v.spin;
+      if (hand_over) {
+        lines_ahead.copy = reinterpret_cast<const char*>(handed.result.data());
+        lines_ahead.copy_end = reinterpret_cast<const char*>(handed.result.data() + handed.result.size());
+      }
+      const std::int32_t from = row[std::min(range_end, blockBegin(pairs_next))];
+      const std::int32_t to = row[std::min(range_end, blockBegin(cut_run_ahead_end))];
+      lines_ahead.spread(static_cast<std::size_t>(to - from) / detail::kPairChunk);
+      thread_pv.lines_ahead = &lines_ahead;
+    };
     while (move_next < blocks) {
-      if (!may_move) may_move = earlierDone();
+      if (!may_move && earlierDone()) may_move = true, askForCutLines();
       // With rings the pair pass runs at most run_ahead_blocks ahead (result_rings.h).
-      const bool may_run_ahead = (!may_move || loop.rings.always_run_ahead) &&
+      const bool may_run_ahead = (!may_move || loop.rings.always_run_ahead || pairs_next < cut_run_ahead_end) &&
                                  (!use_rings || pairs_next - move_next < loop.rings.run_ahead_blocks);
       if (pairs_next < blocks && (pairs_next == move_next || may_run_ahead)) {
         // The block's rows not computed early.
@@ -250,8 +287,30 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
         while (!earlierDone()) __builtin_ia32_pause();
         waited += omp_get_wtime() - wait_start;
         may_move = true;
+        askForCutLines();
       }
     }
+    // The walls' totals: this thread's chunks added on to the earlier
+    // threads' sums. The chunks in order, as System::reduceWallForces adds
+    // them, so the same bits; but each thread adds its own while they are in
+    // its cache, and only the sums cross to the next thread. (Reading every
+    // chunk's totals after the step took 3.5 us of the race's 30k step on 2
+    // threads whose cores were far apart: docs/performance.md.)
+    if (!walls.empty()) {
+      std::vector<WallTotals>& sums = loop.wall_sums[static_cast<std::size_t>(t)].sums;
+      sums.assign(walls.size(), WallTotals{});
+      if (t > 0) {
+        FusedLoop::Done& earlier = loop.walls_summed[static_cast<std::size_t>(t - 1)];
+        const double wait_start = omp_get_wtime();
+        while (!isSigned(earlier)) __builtin_ia32_pause();
+        waited += omp_get_wtime() - wait_start;
+        const std::vector<WallTotals>& before = loop.wall_sums[static_cast<std::size_t>(t - 1)].sums;
+        std::copy(before.begin(), before.end(), sums.begin());
+      }
+      addChunkTotals(wall_contacts, walls.size(), first_chunk, last_chunk, sums.data());
+      sign(loop.walls_summed[static_cast<std::size_t>(t)]);
+    }
+    if (t + 1 == team) loop.wall_totals_of = static_cast<std::size_t>(t);
     // A thread that gathered copies used every one of them.
     assert(!hand_over || t == 0 || handed_next == handed.result.data() + handed.result.size());
     loop.travel[static_cast<std::size_t>(t)] = travel;

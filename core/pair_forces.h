@@ -10,6 +10,7 @@
 #include <limits>
 
 #include "contact_law.h"
+#include "cut_lines.h"
 #include "lane_groups.h"
 #include "pair_list.h"
 #include "parallel.h"
@@ -31,6 +32,9 @@ struct PairKernelView {
   // a thread's ring of the fused step (result_rings.h).
   PairResult* out;
   std::size_t out_mask = ~std::size_t{0};
+  // When set, each chunk asks for its share of the lines a fused step's
+  // thread takes over across its cut (cut_lines.h).
+  LinesAhead* lines_ahead = nullptr;
 };
 
 // Pairs per chunk: the chunk's unpacked inputs (12 doubles a pair) stay in L1.
@@ -241,6 +245,7 @@ template <class Law>
       const std::size_t j = static_cast<std::size_t>(v.second[q]) * kRecordWidth;
       __builtin_prefetch(v.pos + j), __builtin_prefetch(v.vel + j), __builtin_prefetch(v.spin + j);
     }
+    if (v.lines_ahead) v.lines_ahead->next();
     unpackPairs(v, v.first + chunk, v.second + chunk, n, in);
     // A full chunk works in its own slots, a short one in `part`; both
     // through one call, so that they run the very same instructions. So does

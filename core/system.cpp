@@ -290,20 +290,16 @@ void System::refreshForceList() {
 
 void System::reduceWallForces() {
   // Chunk totals in chunk order (each summed in entry order by the particle
-  // pass, wall_forces.h): the order is fixed whatever the threads. The walls
-  // a chunk's entries do not reach (unmarked) add zero and are skipped (a sum
-  // that starts at +0 never becomes -0, so adding +0 changes no bit): in a
-  // specimen most chunks lie inside, away from the walls, and most of the
-  // others reach one or two.
+  // pass, wall_forces.h): the order is fixed whatever the threads.
   const std::size_t count = walls_.size();
-  const std::vector<WallTotals>& totals = wall_contacts_.chunk_totals;
-  const std::vector<std::uint8_t>& touched = wall_contacts_.chunk_touched;
   std::vector<WallTotals>& sums = wall_sums_;  // a member: no allocation in the step
   sums.assign(count, WallTotals{});
-  for (std::size_t c = 0; count > 0 && c < totals.size(); c += count)  // c: a chunk's first total
-    for (std::size_t w = 0; w < count; ++w)
-      if (touched[c + w]) sums[w] += totals[c + w];
-  for (std::size_t w = 0; w < count; ++w) {
+  if (count > 0) addChunkTotals(wall_contacts_, count, 0, wall_contacts_.chunk_totals.size() / count, sums.data());
+  applyWallTotals(sums);
+}
+
+void System::applyWallTotals(const std::vector<WallTotals>& sums) {
+  for (std::size_t w = 0; w < walls_.size(); ++w) {
     const WallTotals& sum = sums[w];
     Wall& wall = walls_[w];
     wall.force = Eigen::Vector3d(sum.force[0], sum.force[1], sum.force[2]);
@@ -344,7 +340,11 @@ void System::step() {
   recordTravel(travel, measure);
   pair_forces_current_ = !fused || fused_loop_.results_in_list;
   pair_forces_asked_ = false;
-  reduceWallForces();
+  if (fused) {
+    applyWallTotals(fused_loop_.wallTotals());  // summed by the threads (fused_step.h)
+  } else {
+    reduceWallForces();
+  }
   for (Wall& w : walls_) w.advance(motion_.dt);
   if (may_go_alone) team_choice_.record(steps_, omp_get_wtime() - start);
   time_ += motion_.dt;
@@ -581,6 +581,8 @@ std::vector<MemoryPart> System::memoryBreakdown() const {
   wall_contacts += bytesOf(wall_candidates_.particle) + bytesOf(wall_candidates_.wall);
   std::size_t handed_results = 0;
   for (const HandedResults& h : fused_loop_.handed) handed_results += bytesOf(h.slot) + bytesOf(h.result);
+  std::size_t cut_lines = 0;
+  for (const CutLines& c : fused_loop_.cut_lines) cut_lines += bytesOf(c.record_line);
   const std::size_t forwarded_results = fused_loop_.forwarded.bytes();
   const std::size_t result_rings = fused_loop_.rings.bytes();
   for (int c = 0; c < 3; ++c) {
@@ -598,6 +600,7 @@ std::vector<MemoryPart> System::memoryBreakdown() const {
       {"positions_at_builds", positions_at_builds},
       {"index_at_build", bytesOf(index_at_build_)},
       {"handed_results", handed_results},
+      {"cut_lines", cut_lines},
       {"forwarded_results", forwarded_results},
       {"result_rings", result_rings},
   };

@@ -310,7 +310,11 @@ class System {
   // returns the new allowance.
   double updateListsInWave(std::vector<Wall>& walls_of_front);
   void refreshForceList();
+  // The walls' totals from the last pass's chunk totals (the fused step's
+  // threads sum them themselves: FusedLoop::wallTotals).
   void reduceWallForces();
+  // Sets each wall's force, moment, contacts and stiffness sum from its totals (one per wall).
+  void applyWallTotals(const std::vector<WallTotals>& sums);
   double maxRadius() const;
 
   ContactLaw law_;

@@ -36,7 +36,8 @@ static_assert(sizeof(WallContactList) == 336, "WallContactList changed: save and
 static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save and load the new array below");
 // (pair_loop_, particle_loop_ and fused_loop_ are not saved: a split of the
 // work between threads and whether to hand results over, learnt again in a
-// few steps, and the forwarded far results, found again for a loaded list,
+// few steps, the lines across the threads' cut and the walls' running sums
+// (rewritten by every fused step), and the forwarded far results, found again for a loaded list,
 // with where to forward them (setFarResultsForwarding, a choice of speed);
 // nor is schedule_, an order of the work, nor wall_sums_, the
 // scratch of reduceWallForces. Neither has any effect
@@ -52,7 +53,7 @@ static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save 
 // nor wave_schedule_, waves_, updates_in_waves_, searches_in_waves_, wave_reach_ and
 // wave_reach_list_ (found again for a loaded list, which has a new serial): a wave gives the bits of its
 // steps one at a time (step_wave.h).)
-static_assert(sizeof(System) == 2456,
+static_assert(sizeof(System) == 2536,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 

@@ -86,6 +86,20 @@ struct WallContactList {
   }
 };
 
+// Adds the totals of chunks [first, last) to sums[0, walls), chunk by chunk
+// in order, each chunk's walls in order; a wall the chunk's entries do not
+// reach (unmarked) adds zero and is skipped (a sum that starts at +0 never
+// becomes -0, so adding +0 changes no bit). In a specimen most chunks lie
+// inside, away from the walls, and most of the others reach one or two.
+inline void addChunkTotals(const WallContactList& wc, std::size_t walls, std::size_t first, std::size_t last,
+                           WallTotals* sums) {
+  const WallTotals* totals = wc.chunk_totals.data();
+  const std::uint8_t* touched = wc.chunk_touched.data();
+  for (std::size_t c = first * walls; c < last * walls; c += walls)  // c: the chunk's first total
+    for (std::size_t w = 0; w < walls; ++w)
+      if (touched[c + w]) sums[w] += totals[c + w];
+}
+
 // Lists every (particle, wall) whose surfaces are within skin of each other.
 void buildWallCandidateList(const ParticleStore& particles, std::span<const Wall> walls, double skin,
                             WallCandidateList& out);

@@ -24,6 +24,7 @@ struct Snapshot {
   std::size_t contacts = 0;
   std::uint64_t rebuilds = 0;
   std::size_t handed_bytes = 0;     // what the fused step keeps of the results it hands between threads
+  std::size_t cut_line_bytes = 0;   // and of the record lines it asks for across the threads' cut
   std::size_t forwarded_bytes = 0;  // and of the far results it forwards
   std::size_t ring_bytes = 0;       // its rings of results (result_rings.h)
   bool last_step_in_rings = false;  // the step before the last left its pair forces in the rings
@@ -72,13 +73,18 @@ Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_
     const Eigen::Vector3d f = netForce(s, i), t = pairTorque(s, i);
     snap.forces.insert(snap.forces.end(), {f.x(), f.y(), f.z(), t.x(), t.y(), t.z()});
   }
-  for (const Wall& w : s.walls())
-    for (int c = 0; c < 3; ++c) snap.wall_forces.push_back(w.force[c]);
+  for (const Wall& w : s.walls()) {
+    for (int c = 0; c < 3; ++c) snap.wall_forces.insert(snap.wall_forces.end(), {w.force[c], w.moment[c]});
+    snap.wall_forces.insert(snap.wall_forces.end(),
+                            {w.normal_force, w.contact_stiffness_sum, static_cast<double>(w.contact_count)});
+  }
   snap.contacts = coordination(s).contacts;
   snap.rebuilds = s.rebuildCount();
   for (const MemoryPart& part : s.memoryBreakdown())
     if (part.what == "handed_results")
       snap.handed_bytes = part.bytes;
+    else if (part.what == "cut_lines")
+      snap.cut_line_bytes = part.bytes;
     else if (part.what == "forwarded_results")
       snap.forwarded_bytes = part.bytes;
     else if (part.what == "result_rings")
@@ -109,18 +115,23 @@ TEST(Determinism, SameResultsBitForBitOn1And2And4Threads) {
 // The fused step (pair forces and motion block by block, each thread's rows
 // that reach a later thread's particles computed first) against the two
 // passes over all particles: the same bits, whichever runs on how many threads,
-// the gathering threads reading the cut's results from their handed copies.
+// the gathering threads reading the cut's results from their handed copies,
+// the later threads computing pairs ahead while they ask for the lines across
+// the cut (cut_lines.h), and the walls' totals summed on from thread to
+// thread (force, moment, normal force, stiffness sum and contacts compared).
 // It fails when the reaching rows are left to their blocks.
 TEST(Determinism, FusedPassesGiveTheBitsOfTwoPasses) {
   const Snapshot two_passes = runPacking(1, false);
   ASSERT_GT(two_passes.contacts, 5000u) << "the packing should be busy with contacts";
-  for (int threads : {1, 2, 4}) {
+  for (int threads : {1, 2, 3, 4}) {
     const Snapshot fused = runPacking(threads, true);
     EXPECT_TRUE(bitwiseEqual(two_passes.state, fused.state)) << threads << " threads";
     EXPECT_TRUE(bitwiseEqual(two_passes.forces, fused.forces)) << threads << " threads";
     EXPECT_TRUE(bitwiseEqual(two_passes.wall_forces, fused.wall_forces)) << threads << " threads";
-    // Beyond one thread the pairs across the cut were handed over (handed_results.h).
+    // Beyond one thread the pairs across the cut were handed over (handed_results.h)
+    // and their second members' record lines found (cut_lines.h).
     EXPECT_EQ(fused.handed_bytes > 0, threads > 1) << threads << " threads";
+    EXPECT_EQ(fused.cut_line_bytes > 0, threads > 1) << threads << " threads";
   }
   EXPECT_TRUE(bitwiseEqual(two_passes.state, runPacking(2, false).state)) << "two passes, 2 threads";
 }
@@ -215,6 +226,30 @@ TEST(FusedStep, ComputesFirstTheRowsReachingPastItsRangeInMergedRuns) {
   static_assert(detail::kEarlyRunGap > 5);
   detail::findReachingRows(row.data(), second.data(), 0, 12, runs);
   EXPECT_EQ(runs, (std::vector<std::pair<std::size_t, std::size_t>>{{1, 11}}));
+}
+
+// The particles of a thread's range [4, 10) that an earlier thread reads are
+// those with a partner slot below the range's first row (4 here); their
+// record lines, two records a line, each once.
+TEST(FusedStep, FindsTheRecordLinesAnEarlierThreadReads) {
+  // Partner slots of particles 0-9: 4 and 5 have slot 1 and 3 (rows of
+  // earlier particles), 7 only its own range's 6, 9 slot 2 then 8.
+  const std::vector<std::int32_t> row = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
+  const std::vector<std::int32_t> partner_start = {0, 0, 0, 0, 0, 1, 2, 2, 3, 3, 5};
+  const std::vector<std::int32_t> partner_slot = {1, 3, 6, 2, 8};
+  SlotView v{};
+  v.row = row.data(), v.partner_start = partner_start.data(), v.partner_slot = partner_slot.data();
+  CutLines cut;
+  cut.find(v, 7, 4, 10);
+  static_assert(kRecordsPerLine == 2);
+  EXPECT_EQ(std::vector<std::int32_t>(cut.record_line.begin(), cut.record_line.end()),
+            (std::vector<std::int32_t>{2, 4}));  // particles 4 and 5 in line 2, 9 in line 4
+  EXPECT_EQ(cut.blocks, 1u);
+  EXPECT_TRUE(cut.foundFor(7, 4, 10));
+  EXPECT_FALSE(cut.foundFor(7, 4, 11));
+  // Particle 7's partner 6 is in its own range: from 6 on, only 9 is read.
+  cut.find(v, 7, 6, 10);
+  EXPECT_EQ(std::vector<std::int32_t>(cut.record_line.begin(), cut.record_line.end()), (std::vector<std::int32_t>{4}));
 }
 
 // The fused step keeps those rows while the force list stays: a new list is
