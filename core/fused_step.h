@@ -298,7 +298,8 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     // threads whose cores were far apart: docs/performance.md.)
     if (!walls.empty()) {
       std::vector<WallTotals>& sums = loop.wall_sums[static_cast<std::size_t>(t)].sums;
-      sums.assign(walls.size(), WallTotals{});
+      if (sums.size() != walls.size()) sums.resize(walls.size());
+      std::fill(sums.begin(), sums.end(), WallTotals{});
       if (t > 0) {
         FusedLoop::Done& earlier = loop.walls_summed[static_cast<std::size_t>(t - 1)];
         const double wait_start = omp_get_wtime();
