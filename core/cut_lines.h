@@ -58,29 +58,32 @@ struct CutLines {
 };
 
 // Asks for the lines a few at a time: each call of next() asks for its share
-// of the records (for writing: the stores then find their lines owned) and of
-// the handed copies (for reading).
+// of the records, for writing (`prefetchw` where the target has it, as the
+// native builds on these CPUs do; a read prefetch in the portable build), so
+// that the stores find their lines owned, and of the handed copies, for reading.
 struct LinesAhead {
   const std::int32_t *record_line = nullptr, *record_line_end = nullptr;
   double *pos = nullptr, *vel = nullptr, *spin = nullptr;  // the record arrays (lane.h)
   std::size_t record_lines_per_call = 0;
-  const char *copy = nullptr, *copy_end = nullptr;  // the handed copies' bytes
+  const char* copies = nullptr;  // the handed copies' bytes
+  std::size_t copy_bytes = 0, copy_offset = 0;
   std::size_t copy_lines_per_call = 0;
 
   // Shares that ask for every line in `calls` calls.
   void spread(std::size_t calls) {
     calls = calls > 0 ? calls : 1;
     const auto lines = static_cast<std::size_t>(record_line_end - record_line);
-    const auto copy_lines = static_cast<std::size_t>(copy_end - copy + 63) / 64;
     record_lines_per_call = (lines + calls - 1) / calls;
-    copy_lines_per_call = (copy_lines + calls - 1) / calls;
+    copy_lines_per_call = ((copy_bytes + 63) / 64 + calls - 1) / calls;
   }
+  bool done() const { return record_line == record_line_end && copy_offset >= copy_bytes; }
   void next() {
     for (std::size_t k = 0; k < record_lines_per_call && record_line < record_line_end; ++k, ++record_line) {
       const std::size_t at = static_cast<std::size_t>(*record_line) * kRecordsPerLine * kRecordWidth;
       __builtin_prefetch(pos + at, 1), __builtin_prefetch(vel + at, 1), __builtin_prefetch(spin + at, 1);
     }
-    for (std::size_t k = 0; k < copy_lines_per_call && copy < copy_end; ++k, copy += 64) __builtin_prefetch(copy, 0, 2);
+    for (std::size_t k = 0; k < copy_lines_per_call && copy_offset < copy_bytes; ++k, copy_offset += 64)
+      __builtin_prefetch(copies + copy_offset, 0, 2);
   }
 };
 

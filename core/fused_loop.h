@@ -61,7 +61,7 @@ struct FusedLoop {
   // The walls' totals summed on from thread to thread (fusedStep): thread t's
   // sums over the chunks up to its range's end, and the call for which it
   // has them; the last thread's are the call's totals.
-  struct alignas(64) RunningWallSums {  // a cache line apart: each thread writes its own
+  struct alignas(64) RunningWallSums {  // each thread writes only its own (the headers a line apart)
     std::vector<WallTotals> sums;
   };
   std::vector<RunningWallSums> wall_sums;  // [thread]

@@ -81,14 +81,17 @@ inline void findReachingRows(const std::int32_t* row, const std::int32_t* second
 // whose lines cost more than reading the slots where they lie.
 inline constexpr std::size_t kHandedResultsUpToParticles = 65536;
 // Once the earlier threads have computed their reaching rows, a later thread
-// computes the pairs of this many blocks beyond those holding the particles
-// they read before it moves any, while it asks for those particles' record
-// lines and its handed copies (cut_lines.h), so that the lines are there when
-// its first moves need them. On a Zen 5 whose cores were 275-400 ns apart,
-// 4 blocks made the race's 15k step on 2 threads 5 % faster than without
-// (both with the walls' totals summed on by the threads) and its 30k step
-// 2 %; 2 blocks less, 6 no more (docs/performance.md, "Lines across the cut
-// asked for ahead").
+// that gathers handed copies computes the pairs of this many blocks beyond
+// those holding the particles they read before it moves any, while it asks
+// for those particles' record lines and its handed copies (cut_lines.h), so
+// that the lines are there when its first moves need them. It goes with the
+// handing over, which the step times against not handing over (FusedLoop::
+// hand_over) and keeps while the cores are far apart. On a Zen 5 whose cores
+// were 275-400 ns apart, with the walls' totals summed by the threads either
+// way, 4 blocks made the suite's 15k step on 2 threads 3.8-5.4 % faster and
+// its 30k step between 1.7 % faster and 1.1 % slower, in two sets of
+// alternating rounds; 2 blocks were slower, 6 no faster (docs/performance.md,
+// "Lines across the cut asked for ahead").
 inline constexpr std::size_t kCutRunAheadBlocks = 4;
 
 // A step that forwards never hands over (fusedStep's may_hand_over); this
@@ -196,10 +199,6 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     } else if (hand_over && t > 0 && !handed.foundFor(pairs.serial, range_begin, range_end)) {
       handed.find(pairs.slots(), pairs.serial, range_begin, range_end);
     }
-    // The record lines earlier threads read, kept like the handed slots.
-    CutLines& cut = loop.cut_lines[static_cast<std::size_t>(t)];
-    if (t > 0 && !forward && !cut.foundFor(pairs.serial, range_begin, range_end))
-      cut.find(pairs.slots(), pairs.serial, range_begin, range_end);
     sign(loop.found[static_cast<std::size_t>(t)]);
     for (const auto& [begin, end] : early) pairRowsInto(pv, begin, end);
     // Their results to every later thread that gathers them, then the sign
@@ -237,6 +236,11 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
         own_view.slots.list_reader_end = t == 0 ? 0 : range_begin + std::min(n, loop.forward_distance);
       }
     }
+    // The record lines earlier threads read, kept like the handed slots (found
+    // after the sign that the handed slots are, for which earlier threads wait).
+    CutLines& cut = loop.cut_lines[static_cast<std::size_t>(t)];
+    if (hand_over && t > 0 && !cut.foundFor(pairs.serial, range_begin, range_end))
+      cut.find(pairs.slots(), pairs.serial, range_begin, range_end);
     bool may_move = t == 0;
     PassDisplacement travel;
     auto next_early = early.begin();
@@ -246,15 +250,13 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     LinesAhead lines_ahead;
     std::size_t cut_run_ahead_end = 0;
     const auto askForCutLines = [&] {
-      if (t == 0 || forward || cut.blocks == 0) return;
+      if (!hand_over || t == 0 || cut.blocks == 0) return;
       cut_run_ahead_end = std::min(blocks, std::max(pairs_next, cut.blocks) + kCutRunAheadBlocks);
       lines_ahead.record_line = cut.record_line.data();
       lines_ahead.record_line_end = lines_ahead.record_line + cut.record_line.size();
       lines_ahead.pos = v.pos, lines_ahead.vel = v.vel, lines_ahead.spin = v.spin;
-      if (hand_over) {
-        lines_ahead.copy = reinterpret_cast<const char*>(handed.result.data());
-        lines_ahead.copy_end = reinterpret_cast<const char*>(handed.result.data() + handed.result.size());
-      }
+      lines_ahead.copies = reinterpret_cast<const char*>(handed.result.data());
+      lines_ahead.copy_bytes = handed.result.size() * sizeof(PairResult);
       const std::int32_t from = row[std::min(range_end, blockBegin(pairs_next))];
       const std::int32_t to = row[std::min(range_end, blockBegin(cut_run_ahead_end))];
       lines_ahead.spread(static_cast<std::size_t>(to - from) / detail::kPairChunk);

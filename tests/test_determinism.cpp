@@ -38,13 +38,13 @@ struct Rings {
   bool always_run_ahead = false;
 };
 
-// About 3400 frictional spheres in a box whose lid descends and shears, with
+// About 4900 frictional spheres (per_side cubed) in a box whose lid descends and shears, with
 // local damping (which turns any round-off difference into a sign flip).
 // With `forward_distance` > 0, the fused step forwards the results of the
 // slots whose members lie more than `forward_distance` apart, at any size;
 // with rings, every step but the last keeps its results in them.
 Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_distance = 0, int steps = 3000,
-                    Rings rings = {}) {
+                    Rings rings = {}, int per_side = 17) {
   omp_set_num_threads(threads);
   System s = makeSystem(sandLaw(), 2e-5, 0.7);
   s.setStepSchedule(fused_passes ? System::StepSchedule::Fused : System::StepSchedule::TwoPasses);
@@ -53,9 +53,10 @@ Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_
     s.setPairForcesKept(System::PairForces::WhenAsked);
     s.setResultRings(rings.slots, rings.run_ahead_blocks, rings.always_run_ahead);
   }
-  const int per_side = 15;
   const double r = 1e-4, squeeze = 0.002;
   addSqueezedLattice(s, per_side, r, squeeze, 0.002, 0.5, 99);
+  // More than a small system, which may step on one thread at times (System::step's team choice).
+  EXPECT_GT(s.particles().size(), System::kTeamChoiceUpToParticles);
   addBoxWalls(s, latticeSide(per_side, r, squeeze), 1e6, 0.475);
   s.walls()[5].velocity = Eigen::Vector3d(0.2, 0.0, -1.0);
   for (std::size_t i = 0; i < s.particles().size(); i += 3) s.particles().flags()[i] |= flag::kRotationLocked;
@@ -134,6 +135,19 @@ TEST(Determinism, FusedPassesGiveTheBitsOfTwoPasses) {
     EXPECT_EQ(fused.cut_line_bytes > 0, threads > 1) << threads << " threads";
   }
   EXPECT_TRUE(bitwiseEqual(two_passes.state, runPacking(2, false).state)) << "two passes, 2 threads";
+}
+
+// The same on a packing large enough (15,625 spheres, 15 blocks a thread on
+// 2) that a later thread's run ahead of its first move ends before its last
+// block, for a short run.
+TEST(Determinism, FusedPassesOnALargerPackingGiveTheBitsOfTwoPasses) {
+  const Snapshot two_passes = runPacking(1, false, 0, 60, {}, 25);
+  for (int threads : {2, 3}) {
+    const Snapshot fused = runPacking(threads, true, 0, 60, {}, 25);
+    EXPECT_TRUE(bitwiseEqual(two_passes.state, fused.state)) << threads << " threads";
+    EXPECT_TRUE(bitwiseEqual(two_passes.forces, fused.forces)) << threads << " threads";
+    EXPECT_TRUE(bitwiseEqual(two_passes.wall_forces, fused.wall_forces)) << threads << " threads";
+  }
 }
 
 // The fused step forwarding the results of far pairs to their gather
@@ -228,28 +242,57 @@ TEST(FusedStep, ComputesFirstTheRowsReachingPastItsRangeInMergedRuns) {
   EXPECT_EQ(runs, (std::vector<std::pair<std::size_t, std::size_t>>{{1, 11}}));
 }
 
-// The particles of a thread's range [4, 10) that an earlier thread reads are
-// those with a partner slot below the range's first row (4 here); their
-// record lines, two records a line, each once.
+// The particles of a thread's range that an earlier thread reads are those
+// with a partner slot below the range's first row; their record lines, two
+// records a line, each once, and the blocks from the range's start that hold
+// them.
 TEST(FusedStep, FindsTheRecordLinesAnEarlierThreadReads) {
-  // Partner slots of particles 0-9: 4 and 5 have slot 1 and 3 (rows of
-  // earlier particles), 7 only its own range's 6, 9 slot 2 then 8.
-  const std::vector<std::int32_t> row = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
-  const std::vector<std::int32_t> partner_start = {0, 0, 0, 0, 0, 1, 2, 2, 3, 3, 5};
-  const std::vector<std::int32_t> partner_slot = {1, 3, 6, 2, 8};
+  // 1800 particles, row i holding slot i; the range [600, 1800) begins at row
+  // 600. Particles 600, 601, 1300 and 1304 have a partner slot below it (5);
+  // 602 only one in the range (650); 1303 has none, though 1304 after it does.
+  const std::size_t n = 1800, begin = 600;
+  std::vector<std::int32_t> row(n + 1), partner_start(n + 1, 0), partner_slot;
+  for (std::size_t i = 0; i <= n; ++i) row[i] = static_cast<std::int32_t>(i);
+  for (std::size_t i = 0; i < n; ++i) {
+    if (i == 600 || i == 601 || i == 1300 || i == 1304) partner_slot.push_back(5);
+    if (i == 602 || i == 1304) partner_slot.push_back(650);
+    partner_start[i + 1] = static_cast<std::int32_t>(partner_slot.size());
+  }
   SlotView v{};
   v.row = row.data(), v.partner_start = partner_start.data(), v.partner_slot = partner_slot.data();
   CutLines cut;
-  cut.find(v, 7, 4, 10);
+  cut.find(v, 7, begin, n);
   static_assert(kRecordsPerLine == 2);
   EXPECT_EQ(std::vector<std::int32_t>(cut.record_line.begin(), cut.record_line.end()),
-            (std::vector<std::int32_t>{2, 4}));  // particles 4 and 5 in line 2, 9 in line 4
-  EXPECT_EQ(cut.blocks, 1u);
-  EXPECT_TRUE(cut.foundFor(7, 4, 10));
-  EXPECT_FALSE(cut.foundFor(7, 4, 11));
-  // Particle 7's partner 6 is in its own range: from 6 on, only 9 is read.
-  cut.find(v, 7, 6, 10);
-  EXPECT_EQ(std::vector<std::int32_t>(cut.record_line.begin(), cut.record_line.end()), (std::vector<std::int32_t>{4}));
+            (std::vector<std::int32_t>{300, 650, 652}));  // 600 and 601 share line 300
+  EXPECT_EQ(cut.blocks, 2u) << "1304 lies in the range's second block of 512";
+  EXPECT_TRUE(cut.foundFor(7, begin, n));
+  EXPECT_FALSE(cut.foundFor(7, begin, n - 1));
+  EXPECT_FALSE(cut.foundFor(8, begin, n));
+}
+
+// LinesAhead asks for every record line and every line of the copies once,
+// spread over the calls it was told of, and then for nothing more.
+TEST(FusedStep, LinesAheadAsksForEveryLineOnceOverItsCalls) {
+  std::vector<double> records(64 * kRecordWidth);
+  const std::vector<std::int32_t> lines = {1, 4, 5, 9, 20};
+  std::vector<PairResult> copies(5);  // 240 bytes: 4 lines
+  LinesAhead ahead;
+  ahead.record_line = lines.data(), ahead.record_line_end = lines.data() + lines.size();
+  ahead.pos = ahead.vel = ahead.spin = records.data();
+  ahead.copies = reinterpret_cast<const char*>(copies.data()), ahead.copy_bytes = sizeof(PairResult) * copies.size();
+  ahead.spread(2);
+  EXPECT_EQ(ahead.record_lines_per_call, 3u);
+  EXPECT_EQ(ahead.copy_lines_per_call, 2u);
+  ahead.next();
+  EXPECT_EQ(ahead.record_line, lines.data() + 3);
+  EXPECT_EQ(ahead.copy_offset, 128u);
+  EXPECT_FALSE(ahead.done());
+  ahead.next();
+  EXPECT_TRUE(ahead.done());
+  ahead.next();
+  EXPECT_EQ(ahead.record_line, lines.data() + lines.size());
+  EXPECT_EQ(ahead.copy_offset, 256u);
 }
 
 // The fused step keeps those rows while the force list stays: a new list is
