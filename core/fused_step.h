@@ -219,6 +219,12 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
         if (!isSigned(loop.done[static_cast<std::size_t>(u)])) return false;
       return true;
     };
+    // Spins until `ready()`, the time counted as waited (the split learns from work only).
+    const auto waitUntil = [&](auto&& ready) {
+      const double wait_start = omp_get_wtime();
+      while (!ready()) __builtin_ia32_pause();
+      waited += omp_get_wtime() - wait_start;
+    };
     // The gather reads the handed copies, in turn, for the slots of earlier threads.
     detail::ParticleKernelView own_view = v;
     const PairResult* handed_next = handed.result.data();
@@ -285,9 +291,7 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
         travel = travel.larger(detail::particleBlock(law, motion, walls, wall_contacts, own_view, begin, end));
         ++move_next;
       } else {
-        const double wait_start = omp_get_wtime();
-        while (!earlierDone()) __builtin_ia32_pause();
-        waited += omp_get_wtime() - wait_start;
+        waitUntil(earlierDone);
         may_move = true;
         askForCutLines();
       }
@@ -304,9 +308,7 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
       std::fill(sums.begin(), sums.end(), WallTotals{});
       if (t > 0) {
         FusedLoop::Done& earlier = loop.walls_summed[static_cast<std::size_t>(t - 1)];
-        const double wait_start = omp_get_wtime();
-        while (!isSigned(earlier)) __builtin_ia32_pause();
-        waited += omp_get_wtime() - wait_start;
+        waitUntil([&] { return isSigned(earlier); });
         const std::vector<WallTotals>& before = loop.wall_sums[static_cast<std::size_t>(t - 1)].sums;
         std::copy(before.begin(), before.end(), sums.begin());
       }
