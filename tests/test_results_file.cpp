@@ -297,6 +297,17 @@ TEST_F(ResultsFile, BadInputIsRefusedBeforeAnythingIsWritten) {
   EXPECT_FALSE(fs::exists(snap.string() + ".partial"));
 }
 
+// A failure after the partial file is written (here its rename, onto a
+// folder of the snapshot's name) removes the partial file and names both.
+TEST_F(ResultsFile, ASnapshotThatCannotTakeItsNameLeavesNoPartialFile) {
+  const fs::path snap = dir_ / "snap.h5";
+  fs::create_directory(snap);
+  const std::string message = thrownMessage([&] { writeSnapshotFile(snap, makeSnapshot(3, 2, 0, 0.0, "x")); });
+  EXPECT_NE(message.find("cannot rename '" + snap.string() + ".partial'"), std::string::npos) << message;
+  EXPECT_FALSE(fs::exists(snap.string() + ".partial"));
+  EXPECT_TRUE(fs::is_directory(snap));
+}
+
 TEST_F(ResultsFile, FileWithoutCompleteIsRefused) {
   const fs::path path = writeSample(dir_, makeSample());
   {  // What a writer killed before its last attribute leaves.
