@@ -859,17 +859,17 @@ TEST_F(SweepTest, JobsStopOnRequestAndResume) {
 "output.checkpoint_steps" = 500
 )"));
   const fs::path out = dir_ / "out";
-  // Asked to stop (as by Ctrl-C) once both points are in their cycling, or
-  // not at all if the sweep returns first (a point finished before the other began cycling).
+  // Asked to stop (as by Ctrl-C) once a point is in its cycling: the other
+  // may then be anywhere, from its preparation to its end.
   std::atomic<bool> returned{false};
   std::thread asker([&] {
     while (!returned) {
       std::error_code ec;
-      bool both = true;
+      bool any = false;
       for (const SweepPoint& p : s.points)
-        both = both && fs::exists(out / p.folder / "work" / "snapshots" / "snap_00001.h5", ec) &&
-               fs::exists(checkpointPath(out / p.folder), ec);
-      if (both) {
+        any = any || (fs::exists(out / p.folder / "work" / "snapshots" / "snap_00001.h5", ec) &&
+                      fs::exists(checkpointPath(out / p.folder), ec));
+      if (any) {
         requestStop();
         return;
       }
@@ -888,7 +888,7 @@ TEST_F(SweepTest, JobsStopOnRequestAndResume) {
   returned = true;
   asker.join();
   clearStopRequest();
-  if (!stopped) GTEST_SKIP() << "a point finished before the other was cycling; nothing to stop:\n" << text.str();
+  if (!stopped) GTEST_SKIP() << "the sweep ended before the request to stop reached it:\n" << text.str();
   const std::string log = text.str();
   EXPECT_NE(log.find(" running points write their checkpoints and stop"), std::string::npos) << log;
   int status = 0;
