@@ -35,16 +35,17 @@ struct CutLines {
   std::size_t begin = 0, end = 0;           // the thread's particles they were found for
   AlignedVector<std::int32_t> record_line;  // ascending: the record lines (kRecordsPerLine particles) holding them
   std::size_t blocks = 0;                   // how many blocks from `begin` hold them (0: none)
+  std::size_t block_size = 0;               // of the blocks counted
 
-  bool foundFor(std::uint64_t serial, std::size_t b, std::size_t e) const {
-    return list_serial == serial && begin == b && end == e;
+  bool foundFor(std::uint64_t serial, std::size_t b, std::size_t e, std::size_t block) const {
+    return list_serial == serial && begin == b && end == e && block_size == block;
   }
 
   // Finds them among particles [b, e) of list `v` (a list whose serial is
-  // `serial`). A particle's partner slots ascend, the earlier threads' rows
-  // first, so its first one tells.
-  void find(const SlotView& v, std::uint64_t serial, std::size_t b, std::size_t e) {
-    list_serial = serial, begin = b, end = e;
+  // `serial`), counting blocks of `block` particles. A particle's partner
+  // slots ascend, the earlier threads' rows first, so its first one tells.
+  void find(const SlotView& v, std::uint64_t serial, std::size_t b, std::size_t e, std::size_t block) {
+    list_serial = serial, begin = b, end = e, block_size = block;
     record_line.clear(), blocks = 0;
     const std::int32_t below = v.row[b];
     for (std::size_t i = b; i < e; ++i) {
@@ -52,7 +53,7 @@ struct CutLines {
       if (q == v.partner_start[i + 1] || v.partner_slot[q] >= below) continue;
       const auto line = static_cast<std::int32_t>(i / kRecordsPerLine);
       if (record_line.empty() || record_line.back() != line) record_line.push_back(line);
-      blocks = (i - b) / kBlockSize + 1;
+      blocks = (i - b) / block + 1;
     }
   }
 };

@@ -75,6 +75,8 @@ struct FusedLoop {
   ForwardedResults forwarded;
   std::size_t forward_beyond_particles = kForwardFarResultsBeyondParticles;
   std::size_t forward_distance = kForwardDistance;
+  // Beyond this many particles the step's blocks hold kLargeBlockSize particles (parallel.h).
+  std::size_t large_blocks_beyond_particles = kLargeBlocksBeyondParticles;
   // Where a step that need not keep its results keeps them (result_rings.h),
   // and whether the last call left them in the force list.
   ResultRings rings;

@@ -118,6 +118,9 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
   // of the race's 15k spheres was 7 % of a thread's step on 2 threads, so a
   // cut at blocks left the threads up to that far apart.
   const std::size_t chunks = chunkCount(n);
+  // Blocks of the size's: the rings' reach below counts in them.
+  const std::size_t block_size = n > loop.large_blocks_beyond_particles ? kLargeBlockSize : kBlockSize;
+  loop.rings.block_size = block_size;
   wall_contacts.prepareChunkTotals(chunks, walls.size());
   const int threads = omp_get_max_threads();
   loop.prepare(threads);
@@ -153,9 +156,9 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     const std::size_t range_begin = std::min(n, first_chunk * kChunkSize);
     const std::size_t range_end = std::min(n, last_chunk * kChunkSize);
     // The range's blocks, counted from its beginning (the last one shorter).
-    const std::size_t blocks = (range_end - range_begin + kBlockSize - 1) / kBlockSize;
-    const auto blockBegin = [&](std::size_t b) { return range_begin + b * kBlockSize; };
-    const auto blockEnd = [&](std::size_t b) { return std::min(range_end, blockBegin(b) + kBlockSize); };
+    const std::size_t blocks = (range_end - range_begin + block_size - 1) / block_size;
+    const auto blockBegin = [&](std::size_t b) { return range_begin + b * block_size; };
+    const auto blockEnd = [&](std::size_t b) { return std::min(range_end, blockBegin(b) + block_size); };
     // The thread's results go to its ring, or to the force list.
     auto thread_pv = pv;
     if (use_rings)
@@ -245,8 +248,8 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
     // The record lines earlier threads read, kept like the handed slots (found
     // after the sign that the handed slots are, for which earlier threads wait).
     CutLines& cut = loop.cut_lines[static_cast<std::size_t>(t)];
-    if (hand_over && t > 0 && !cut.foundFor(pairs.serial, range_begin, range_end))
-      cut.find(pairs.slots(), pairs.serial, range_begin, range_end);
+    if (hand_over && t > 0 && !cut.foundFor(pairs.serial, range_begin, range_end, block_size))
+      cut.find(pairs.slots(), pairs.serial, range_begin, range_end, block_size);
     bool may_move = t == 0;
     PassDisplacement travel;
     auto next_early = early.begin();

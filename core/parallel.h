@@ -19,6 +19,14 @@
 namespace dem {
 
 inline constexpr std::size_t kBlockSize = 512;
+// The fused step's block beyond kLargeBlocksBeyondParticles (fused_step.h).
+// On a Zen 5, blocks of 1024 at every size made the sweep's 1M step 3-6 %
+// faster on 1 and 2 threads but the race's 15k and 30k step on 2 threads
+// 3.5-6.5 % slower with the cores near; beyond 131,072 only, the 1M step
+// 2.5 % and 5.4 % faster, 512k level (docs/performance.md, "The fused
+// step's block size"). The bits are the same.
+inline constexpr std::size_t kLargeBlockSize = 2 * kBlockSize;
+inline constexpr std::size_t kLargeBlocksBeyondParticles = 131072;
 
 inline std::size_t blockCount(std::size_t n) { return (n + kBlockSize - 1) / kBlockSize; }
 

@@ -49,10 +49,11 @@ struct ResultRings {
   // block's gather, not only while the thread waits, so that the rings'
   // bound is reached on any number of threads.
   bool always_run_ahead = false;
+  std::size_t block_size = kBlockSize;          // the fused step's block, set by it
   std::vector<AlignedVector<PairResult>> ring;  // [thread]
 
   // Rows past a gathered particle that the pair pass may have computed.
-  std::size_t reachRows() const { return run_ahead_blocks * kBlockSize; }
+  std::size_t reachRows() const { return run_ahead_blocks * block_size; }
   void prepare(int threads) {
     ring.resize(static_cast<std::size_t>(threads));
     for (AlignedVector<PairResult>& r : ring)

@@ -146,6 +146,12 @@ class System {
     fused_loop_.forward_beyond_particles = beyond_particles;
     fused_loop_.forward_distance = distance;
   }
+  // Beyond how many particles the fused step's blocks are kLargeBlockSize
+  // (parallel.h) instead of kBlockSize: by default kLargeBlocksBeyondParticles;
+  // the same bits either way (tests set it to reach large blocks in small systems).
+  void setLargeFusedBlocks(std::size_t beyond_particles) {
+    fused_loop_.large_blocks_beyond_particles = beyond_particles;
+  }
   // Which steps leave their pair forces in the force list (PairList::result),
   // where measurements and outputs read them: every step (the default), or,
   // WhenAsked, the steps after keepPairForcesOfNextStep() and those that keep

@@ -49,11 +49,12 @@ static_assert(sizeof(WallCandidateList) == 48, "WallCandidateList changed: save 
 // nor team_choice_ and steps_alone_: the team a step runs on changes no bit;
 // nor pair_forces_kept_, a choice of where the steps leave their results (the
 // rings are the fused step's, like the forwarded results, their test knob
-// always_run_ahead included: not saved);
+// always_run_ahead included: not saved); nor the fused step's block size and
+// where it grows (setLargeFusedBlocks), an order of the work;
 // nor wave_schedule_, waves_, updates_in_waves_, searches_in_waves_, wave_reach_ and
 // wave_reach_list_ (found again for a loaded list, which has a new serial): a wave gives the bits of its
 // steps one at a time (step_wave.h).)
-static_assert(sizeof(System) == 2536,
+static_assert(sizeof(System) == 2552,
               "System changed: save and load the new member below (or note why it need not be)");
 #endif
 

@@ -42,12 +42,14 @@ struct Rings {
 // local damping (which turns any round-off difference into a sign flip).
 // With `forward_distance` > 0, the fused step forwards the results of the
 // slots whose members lie more than `forward_distance` apart, at any size;
-// with rings, every step but the last keeps its results in them.
+// with rings, every step but the last keeps its results in them. With
+// `large_blocks`, the fused step's blocks are kLargeBlockSize at any size.
 Snapshot runPacking(int threads, bool fused_passes = false, std::size_t forward_distance = 0, int steps = 3000,
-                    Rings rings = {}, int per_side = 17) {
+                    Rings rings = {}, int per_side = 17, bool large_blocks = false) {
   omp_set_num_threads(threads);
   System s = makeSystem(sandLaw(), 2e-5, 0.7);
   s.setStepSchedule(fused_passes ? System::StepSchedule::Fused : System::StepSchedule::TwoPasses);
+  if (large_blocks) s.setLargeFusedBlocks(0);
   if (forward_distance > 0) s.setFarResultsForwarding(0, forward_distance);
   if (rings.slots > 0) {
     s.setPairForcesKept(System::PairForces::WhenAsked);
@@ -139,15 +141,20 @@ TEST(Determinism, FusedPassesGiveTheBitsOfTwoPasses) {
 
 // The same on a packing large enough (15,625 spheres, 15 blocks a thread on
 // 2) that a later thread's run ahead of its first move ends before its last
-// block, for a short run.
+// block, for a short run; and in the blocks of large systems (kLargeBlockSize,
+// 8 a thread on 2), on 1 to 3 threads.
 TEST(Determinism, FusedPassesOnALargerPackingGiveTheBitsOfTwoPasses) {
   const Snapshot two_passes = runPacking(1, false, 0, 60, {}, 25);
-  for (int threads : {2, 3}) {
-    const Snapshot fused = runPacking(threads, true, 0, 60, {}, 25);
-    EXPECT_TRUE(bitwiseEqual(two_passes.state, fused.state)) << threads << " threads";
-    EXPECT_TRUE(bitwiseEqual(two_passes.forces, fused.forces)) << threads << " threads";
-    EXPECT_TRUE(bitwiseEqual(two_passes.wall_forces, fused.wall_forces)) << threads << " threads";
-  }
+  for (const bool large_blocks : {false, true})
+    for (int threads : {1, 2, 3}) {
+      if (threads == 1 && !large_blocks) continue;  // FusedPassesGiveTheBitsOfTwoPasses has it
+      const Snapshot fused = runPacking(threads, true, 0, 60, {}, 25, large_blocks);
+      const std::string what = std::to_string(threads) + " threads" + (large_blocks ? ", large blocks" : "");
+      EXPECT_TRUE(bitwiseEqual(two_passes.state, fused.state)) << what;
+      EXPECT_TRUE(bitwiseEqual(two_passes.forces, fused.forces)) << what;
+      EXPECT_TRUE(bitwiseEqual(two_passes.wall_forces, fused.wall_forces)) << what;
+      EXPECT_EQ(fused.cut_line_bytes > 0, threads > 1) << what;
+    }
 }
 
 // The fused step forwarding the results of far pairs to their gather
@@ -206,14 +213,22 @@ TEST(Determinism, ResultRingsGiveTheBitsOfTwoPasses) {
 // ahead of every gather as it may (on any thread count): two blocks in a ring
 // whose bound then forwards the partners about 150-240 rows back (the
 // lattice's layers lie 225 apart), and the default four blocks in a ring
-// that holds little more than their slots.
+// that holds little more than their slots; and two large blocks
+// (kLargeBlockSize, whose reach the rings' bound then counts) in a ring of
+// 8,192 slots.
 TEST(Determinism, ResultRingsShortRunGivesTheBitsOfTwoPasses) {
   const Snapshot two_passes = runPacking(1, false, 0, 300);
-  for (const Rings rings : {Rings{4096, 2}, Rings{4096, 2, true}, Rings{8192, 4, true}})
+  struct Case {
+    Rings rings;
+    bool large_blocks;
+  };
+  for (const Case c : {Case{Rings{4096, 2}, false}, Case{Rings{4096, 2, true}, false},
+                       Case{Rings{8192, 4, true}, false}, Case{Rings{8192, 2, true}, true}})
     for (int threads : {1, 2}) {
-      const Snapshot ringed = runPacking(threads, true, std::size_t{1} << 30, 300, rings);
+      const Rings& rings = c.rings;
+      const Snapshot ringed = runPacking(threads, true, std::size_t{1} << 30, 300, rings, 17, c.large_blocks);
       const std::string what = std::to_string(threads) + " threads, " + std::to_string(rings.slots) + " slots, " +
-                               std::to_string(rings.run_ahead_blocks) + " blocks" +
+                               std::to_string(rings.run_ahead_blocks) + (c.large_blocks ? " large" : "") + " blocks" +
                                (rings.always_run_ahead ? " ahead at every block" : "");
       EXPECT_TRUE(ringed.last_step_in_rings) << what;
       EXPECT_TRUE(bitwiseEqual(two_passes.state, ringed.state)) << what;
@@ -261,14 +276,17 @@ TEST(FusedStep, FindsTheRecordLinesAnEarlierThreadReads) {
   SlotView v{};
   v.row = row.data(), v.partner_start = partner_start.data(), v.partner_slot = partner_slot.data();
   CutLines cut;
-  cut.find(v, 7, begin, n);
+  cut.find(v, 7, begin, n, 512);
   static_assert(kRecordsPerLine == 2);
   EXPECT_EQ(std::vector<std::int32_t>(cut.record_line.begin(), cut.record_line.end()),
             (std::vector<std::int32_t>{300, 650, 652}));  // 600 and 601 share line 300
   EXPECT_EQ(cut.blocks, 2u) << "1304 lies in the range's second block of 512";
-  EXPECT_TRUE(cut.foundFor(7, begin, n));
-  EXPECT_FALSE(cut.foundFor(7, begin, n - 1));
-  EXPECT_FALSE(cut.foundFor(8, begin, n));
+  EXPECT_TRUE(cut.foundFor(7, begin, n, 512));
+  EXPECT_FALSE(cut.foundFor(7, begin, n - 1, 512));
+  EXPECT_FALSE(cut.foundFor(8, begin, n, 512));
+  EXPECT_FALSE(cut.foundFor(7, begin, n, 1024)) << "found for blocks of another size";
+  cut.find(v, 7, begin, n, 1024);
+  EXPECT_EQ(cut.blocks, 1u) << "1304 lies in the range's first block of 1024";
 }
 
 // LinesAhead asks for every record line and every line of the copies once,
