@@ -34,7 +34,7 @@ void ringRatioBenchmark(benchmark::State& state, std::int64_t n, std::int64_t th
   const std::size_t count = rings.particles().size();
   const double entries = static_cast<double>(rings.pairs().partner_slot.size());
   ForwardedResults found;
-  found.find(rings.pairs(), count, kForwardDistance, kResultRingSlots, kRingRunAheadBlocks * kBlockSize);
+  found.find(rings.pairs(), count, kForwardDistance, kResultRingSlots, kRingRunAheadBlocks * fusedBlockSize(count));
   state.counters["forwarded_share"] = static_cast<double>(found.owner.size()) / entries;
   found.find(rings.pairs(), count, kForwardDistance);
   state.counters["forwarded_share_by_distance"] = static_cast<double>(found.owner.size()) / entries;

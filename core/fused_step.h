@@ -119,7 +119,7 @@ PassDisplacement fusedStep(const Law& law, const MotionParams& motion, std::span
   // cut at blocks left the threads up to that far apart.
   const std::size_t chunks = chunkCount(n);
   // Blocks of the size's: the rings' reach below counts in them.
-  const std::size_t block_size = n > loop.large_blocks_beyond_particles ? kLargeBlockSize : kBlockSize;
+  const std::size_t block_size = fusedBlockSize(n, loop.large_blocks_beyond_particles);
   loop.rings.block_size = block_size;
   wall_contacts.prepareChunkTotals(chunks, walls.size());
   const int threads = omp_get_max_threads();

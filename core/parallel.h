@@ -27,6 +27,10 @@ inline constexpr std::size_t kBlockSize = 512;
 // step's block size"). The bits are the same.
 inline constexpr std::size_t kLargeBlockSize = 2 * kBlockSize;
 inline constexpr std::size_t kLargeBlocksBeyondParticles = 131072;
+// The fused step's block for n particles, large beyond `large_beyond`.
+inline std::size_t fusedBlockSize(std::size_t n, std::size_t large_beyond = kLargeBlocksBeyondParticles) {
+  return n > large_beyond ? kLargeBlockSize : kBlockSize;
+}
 
 inline std::size_t blockCount(std::size_t n) { return (n + kBlockSize - 1) / kBlockSize; }
 
